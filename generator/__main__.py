@@ -1,0 +1,45 @@
+"""Command line: `python -m generator build vehicles/X.yaml [--out generated] [--force]`."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+
+def _ensure_fixed_hash_seed() -> None:
+    # sympy's cse walks sets of symbols; a fixed hash seed makes its output, and so the
+    # generated files, byte-identical from run to run.
+    if os.environ.get("PYTHONHASHSEED") != "0":
+        env = dict(os.environ, PYTHONHASHSEED="0")
+        os.execve(sys.executable, [sys.executable, "-m", "generator", *sys.argv[1:]], env)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m generator", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("build", help="derive and emit the model of one or more vehicles")
+    b.add_argument("vehicles", nargs="+", type=Path, help="vehicle files (YAML)")
+    b.add_argument("--out", type=Path, default=None, help="output root (default: generated/)")
+    b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.add_argument("--quiet", action="store_true")
+    args = parser.parse_args(argv)
+
+    from generator.build import ROOT, build
+    from generator.vehicle import VehicleError
+
+    out = args.out or ROOT / "generated"
+    say = (lambda m: None) if args.quiet else (lambda m: print(m, flush=True))
+    for path in args.vehicles:
+        try:
+            build(path, out, force=args.force, progress=say)
+        except VehicleError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+    return 0
+
+
+if __name__ == "__main__":
+    _ensure_fixed_hash_seed()
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""Build one vehicle: vehicle file -> generated/<name>/ (C, CasADi, manifest, summary).
+
+Outputs are written into a temporary sibling folder and swapped in at the end, so a failed
+or interrupted build never leaves a half-written model. A build is skipped when the input
+hash (vehicle file, generator sources, templates, tool versions) matches the manifest.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi
+import jinja2
+import sympy
+
+from generator import __version__
+from generator.emit_c import build_context, render
+from generator.emit_casadi import build_functions, write_functions
+from generator.kane import derive
+from generator.layout import build_layout, initial_state, nominal_parameters
+from generator.lower import lower
+from generator.vehicle import load_vehicle
+
+ROOT = Path(__file__).resolve().parent.parent
+MANIFEST = "manifest.json"
+
+
+@dataclass
+class BuildResult:
+    name: str
+    out_dir: Path
+    skipped: bool
+    seconds: float
+
+
+def tool_versions() -> dict[str, str]:
+    return {
+        "python": ".".join(platform.python_version_tuple()[:2]),
+        "sympy": sympy.__version__,
+        "casadi": casadi.__version__,
+        "jinja2": jinja2.__version__,
+    }
+
+
+def generator_sha256() -> str:
+    """Hash of everything that shapes the output besides the vehicle file."""
+    h = hashlib.sha256()
+    files = sorted((ROOT / "generator").glob("*.py")) + sorted((ROOT / "templates").rglob("*.j2"))
+    for f in files:
+        h.update(f.relative_to(ROOT).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def input_sha256(vehicle_bytes: bytes) -> str:
+    h = hashlib.sha256(vehicle_bytes)
+    h.update(generator_sha256().encode())
+    h.update(json.dumps(tool_versions(), sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def is_up_to_date(vehicle_path: Path, out_dir: Path) -> bool:
+    manifest = out_dir / MANIFEST
+    if not manifest.is_file():
+        return False
+    try:
+        data = json.loads(manifest.read_text())
+    except json.JSONDecodeError:
+        return False
+    if data.get("input_sha256") != input_sha256(Path(vehicle_path).read_bytes()):
+        return False
+    return all((out_dir / f).is_file() for f in data.get("files", []))
+
+
+def build(
+    vehicle_path: str | Path,
+    out_root: str | Path = ROOT / "generated",
+    force: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> BuildResult:
+    say = progress or (lambda msg: None)
+    t0 = time.perf_counter()
+    vehicle_path = Path(vehicle_path)
+    spec = load_vehicle(vehicle_path)
+    out_root = Path(out_root)
+    out_dir = out_root / spec.name
+    if not force and is_up_to_date(vehicle_path, out_dir):
+        say(f"{spec.name}: up to date ({out_dir})")
+        return BuildResult(spec.name, out_dir, True, time.perf_counter() - t0)
+
+    vehicle_bytes = vehicle_path.read_bytes()
+    say(f"{spec.name}: deriving ({len(spec.tanks)} tanks, {spec.n_modes} pendula)")
+    t = time.perf_counter()
+    model = derive(spec, progress=lambda m: say(f"  derive: {m}"))
+    t_derive = time.perf_counter() - t
+    say(f"  derived in {t_derive:.1f} s; common subexpressions")
+    t = time.perf_counter()
+    kernels = lower(model)
+    t_lower = time.perf_counter() - t
+    say(f"  lowered in {t_lower:.1f} s; emitting")
+
+    lay = build_layout(spec)
+    meta = {
+        "generator_version": __version__,
+        "source": vehicle_path.name,
+        "vehicle_sha256": hashlib.sha256(vehicle_bytes).hexdigest(),
+    }
+    ctx = build_context(model, kernels, meta)
+    ctx["nominal_params"] = [repr(v) for v in nominal_parameters(spec)]
+    ctx["initial_state"] = [repr(v) for v in initial_state(spec)]
+    c_files = render(ctx)
+    funcs = build_functions(model, kernels)
+
+    out_root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{spec.name}.", dir=out_root))
+    try:
+        for fname, text in c_files.items():
+            (tmp / fname).write_text(text)
+        casadi_paths = write_functions(funcs, tmp, spec.name)
+        files = sorted([*c_files, *(p.name for p in casadi_paths), "summary.md"])
+        manifest = {
+            "name": spec.name,
+            "source": vehicle_path.name,
+            "input_sha256": input_sha256(vehicle_bytes),
+            "vehicle_sha256": meta["vehicle_sha256"],
+            "generator_version": __version__,
+            "tools": tool_versions(),
+            "files": files + [MANIFEST],
+            "sizes": {"nx": len(lay.states), "nu": len(lay.inputs), "np": len(lay.params),
+                      "ny": len(lay.outputs), "n_modes": lay.n_modes, "n_speeds": lay.n_speeds},
+            "states": list(lay.states),
+            "inputs": list(lay.inputs),
+            "params": list(lay.params),
+            "outputs": list(lay.outputs),
+            "tanks": [
+                {"name": t.name, "n_modes": t.n_modes, "fluid": t.fluid} for t in spec.tanks
+            ],
+            "nominal_params": nominal_parameters(spec),
+            "initial_state": initial_state(spec),
+            "operations": {
+                k: {"sympy_ops": kern.op_count(), "assignments": len(kern.assignments)}
+                for k, kern in kernels.items()
+            },
+            "casadi_nodes": {k: int(f.n_nodes()) for k, f in funcs.items()},
+            "code_bytes": {fname: len(text.encode()) for fname, text in c_files.items()},
+        }
+        (tmp / "summary.md").write_text(_summary(spec, lay, manifest))
+        (tmp / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+        _swap_in(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    dt = time.perf_counter() - t0
+    say(f"  wrote {out_dir} in {dt:.1f} s total")
+    return BuildResult(spec.name, out_dir, False, dt)
+
+
+def _swap_in(tmp: Path, out_dir: Path) -> None:
+    old = None
+    if out_dir.exists():
+        old = out_dir.with_name(f".{out_dir.name}.old")
+        shutil.rmtree(old, ignore_errors=True)
+        out_dir.rename(old)
+    tmp.rename(out_dir)
+    out_dir.chmod(0o755)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _summary(spec, lay, manifest) -> str:
+    lines = [
+        f"# {spec.name}",
+        "",
+        f"Generated from `{manifest['source']}` by slosh {manifest['generator_version']}.",
+        "Conventions: docs/conventions.md.",
+        "",
+        f"- {len(spec.tanks)} tanks, {lay.n_modes} pendula, {lay.n_speeds} generalized speeds",
+        f"- sizes: nx = {len(lay.states)}, nu = {len(lay.inputs)}, np = {len(lay.params)}, "
+        f"ny = {len(lay.outputs)}",
+        f"- dry mass {spec.dry.mass:g} kg, total nominal mass "
+        f"{spec.dry.mass + sum(t.fixed_mass + sum(m.mass for m in t.modes) for t in spec.tanks):g}"
+        " kg",
+        "",
+        "| tank | fluid | position in F_S [m] | modes | m0 [kg] | h0 [m] | m_i [kg] | l_i [m] | h_i [m] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for t in spec.tanks:
+        pos = ", ".join(f"{v:g}" for v in t.position)
+        ms = ", ".join(f"{m.mass:.4g}" for m in t.modes) or "-"
+        ls = ", ".join(f"{m.length:.4g}" for m in t.modes) or "-"
+        hs = ", ".join(f"{m.hinge_height:.4g}" for m in t.modes) or "-"
+        lines.append(
+            f"| {t.name} | {t.fluid} | {pos} | {t.n_modes} | {t.fixed_mass:.4g} | "
+            f"{t.fixed_height:.4g} | {ms} | {ls} | {hs} |"
+        )
+    lines += ["", "| kernel | sympy ops | assignments |", "|---|---|---|"]
+    for k, v in manifest["operations"].items():
+        lines.append(f"| {k} | {v['sympy_ops']} | {v['assignments']} |")
+    lines.append("")
+    return "\n".join(lines)

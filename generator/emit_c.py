@@ -1,0 +1,131 @@
+"""Emit C99 code: one plain, JSON-serialisable context rendered by templates/c/*.j2.
+
+The templates receive strings and numbers only. Expressions are printed from the lowered
+kernels (the same assignment lists the CasADi emitter uses).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jinja2
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+
+from generator.kane import SymbolicModel
+from generator.layout import describe
+from generator.lower import Kernel
+
+TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates" / "c"
+
+
+class _Printer(C99CodePrinter):
+    """C99 printer that writes small integer powers as products (no pow() call)."""
+
+    def _print_Pow(self, expr):
+        e = expr.exp
+        if e.is_Integer and 2 <= int(e) <= 4:
+            b = self.parenthesize(expr.base, 100)
+            return "(" + "*".join([b] * int(e)) + ")"
+        if e.is_Integer and -4 <= int(e) <= -1:
+            b = self.parenthesize(expr.base, 100)
+            return "(1.0/(" + "*".join([b] * -int(e)) + "))"
+        return super()._print_Pow(expr)
+
+    def _print_Float(self, expr):
+        return repr(float(expr))
+
+
+_PRINTER = _Printer()
+
+
+def c_expr(expr: sp.Expr) -> str:
+    return _PRINTER.doprint(expr)
+
+
+def _kernel_context(kernel: Kernel, sources: dict[sp.Symbol, tuple[str, int]], consts) -> dict:
+    """Reads (only of the symbols the kernel uses, in vector order), assignments, results."""
+    defined = {s for s, _e in kernel.assignments}
+    used: set[sp.Symbol] = set()
+    for _s, e in kernel.assignments:
+        used |= e.free_symbols
+    for e in kernel.results:
+        used |= e.free_symbols
+    used -= defined
+    const_vals = dict(consts)
+    reads = []
+    for s, (array, index) in sorted(sources.items(), key=lambda kv: (kv[1][0], kv[1][1])):
+        if s in used:
+            reads.append({"name": str(s), "array": array, "index": index})
+    const_reads = [
+        {"name": str(s), "value": repr(float(v))}
+        for s, v in sorted(const_vals.items(), key=lambda kv: str(kv[0]))
+        if s in used
+    ]
+    missing = used - set(sources) - set(const_vals)
+    if missing:
+        raise AssertionError(f"unbound symbols in kernel {kernel.name}: {sorted(map(str, missing))}")
+    arrays = sorted({r["array"] for r in reads})
+    return {
+        "reads": reads,
+        "consts": const_reads,
+        "arrays": arrays,
+        "assigns": [{"name": str(s), "expr": c_expr(e)} for s, e in kernel.assignments],
+        "results": [c_expr(e) for e in kernel.results],
+    }
+
+
+def _names(names, macro_prefix: str) -> list[dict]:
+    out = []
+    for i, n in enumerate(names):
+        unit, text = describe(n)
+        out.append({"name": n, "index": i, "macro": f"{macro_prefix}{n}", "unit": unit,
+                    "description": text})
+    return out
+
+
+def build_context(model: SymbolicModel, kernels: dict[str, Kernel], meta: dict) -> dict:
+    lay = model.layout
+    name = model.spec.name
+    up = name.upper()
+    sources: dict[sp.Symbol, tuple[str, int]] = {}
+    for array, syms in (("x", model.x), ("u", model.u), ("p", model.p)):
+        for i, s in enumerate(syms):
+            sources[s] = (array, i)
+    sources_o = dict(sources)
+    for i, s in enumerate(model.udot):
+        sources_o[s] = ("udot", i)
+    n_m = lay.n_modes
+    return {
+        "name": name,
+        "NAME": up,
+        "meta": meta,
+        "nx": len(lay.states),
+        "nu": len(lay.inputs),
+        "np": len(lay.params),
+        "ny": len(lay.outputs),
+        "n_modes": n_m,
+        "n_speeds": lay.n_speeds,
+        "n_blk": 36 + 16 * n_m + 6 + 2 * n_m + 7,
+        "states": _names(lay.states, f"{up}_X_"),
+        "inputs": _names(lay.inputs, f"{up}_U_"),
+        "params": _names(lay.params, f"{up}_P_"),
+        "outputs": _names(lay.outputs, f"{up}_Y_"),
+        "blocks": _kernel_context(kernels["blocks"], sources, model.consts),
+        "outputs_kernel": _kernel_context(kernels["outputs"], sources_o, model.consts),
+    }
+
+
+def render(context: dict) -> dict[str, str]:
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
+    name = context["name"]
+    return {
+        f"{name}_model.h": env.get_template("model.h.j2").render(**context),
+        f"{name}_model.c": env.get_template("model.c.j2").render(**context),
+    }

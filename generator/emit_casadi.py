@@ -1,0 +1,162 @@
+"""Emit CasADi functions from the lowered kernels.
+
+sympy expressions become SX by a memoised walk (shared subtrees stay shared); the mass matrix
+is solved inside the graph by generator.structured_solve (numeric block elimination), so the
+functions are exact and differentiable (CasADi AD gives the linearisations).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import sympy as sp
+
+from generator.kane import SymbolicModel
+from generator.lower import Kernel
+from generator.structured_solve import solve_arrowhead
+
+_FUNCS = {
+    sp.sin: ca.sin,
+    sp.cos: ca.cos,
+    sp.tan: ca.tan,
+    sp.exp: ca.exp,
+    sp.log: ca.log,
+    sp.Abs: ca.fabs,
+    sp.asin: ca.asin,
+    sp.acos: ca.acos,
+    sp.atan: ca.atan,
+}
+
+
+def to_sx(expr: sp.Expr, env: dict, cache: dict):
+    """sympy -> SX; `env` maps symbols to SX, `cache` memoises sub-expressions."""
+    if expr in cache:
+        return cache[expr]
+    if expr.is_Symbol:
+        out = env[expr]
+    elif expr.is_Number:
+        out = ca.SX(float(expr))
+    elif expr.is_Add:
+        out = None
+        for a in expr.args:
+            v = to_sx(a, env, cache)
+            out = v if out is None else out + v
+    elif expr.is_Mul:
+        out = None
+        for a in expr.args:
+            v = to_sx(a, env, cache)
+            out = v if out is None else out * v
+    elif expr.is_Pow:
+        base = to_sx(expr.base, env, cache)
+        e = expr.exp
+        if e == sp.Rational(1, 2):
+            out = ca.sqrt(base)
+        elif e == -sp.Rational(1, 2):
+            out = 1 / ca.sqrt(base)
+        elif e.is_Integer:
+            n = int(e)
+            out = ca.constpow(base, n) if n >= 0 else 1 / ca.constpow(base, -n)
+        else:
+            out = base ** to_sx(e, env, cache)
+    elif expr.func in _FUNCS:
+        out = _FUNCS[expr.func](to_sx(expr.args[0], env, cache))
+    elif expr.func == sp.atan2:
+        out = ca.atan2(to_sx(expr.args[0], env, cache), to_sx(expr.args[1], env, cache))
+    else:
+        raise NotImplementedError(f"no CasADi translation for {expr.func}")
+    cache[expr] = out
+    return out
+
+
+def eval_kernel(kernel: Kernel, env: dict) -> list:
+    env = dict(env)
+    cache: dict = {}
+    for s, e in kernel.assignments:
+        env[s] = to_sx(e, env, cache)
+    return [to_sx(e, env, cache) for e in kernel.results]
+
+
+def build_functions(model: SymbolicModel, kernels: dict[str, Kernel]) -> dict[str, ca.Function]:
+    name = model.spec.name
+    lay = model.layout
+    nx, nu, npar = len(lay.states), len(lay.inputs), len(lay.params)
+    n_m = lay.n_modes
+    x = ca.SX.sym("x", nx)
+    u = ca.SX.sym("u", nu)
+    p = ca.SX.sym("p", npar)
+    env = {}
+    for vec, syms in ((x, model.x), (u, model.u), (p, model.p)):
+        for i, s in enumerate(syms):
+            env[s] = vec[i]
+    for s, val in model.consts:
+        env[s] = ca.SX(val)
+
+    res = eval_kernel(kernels["blocks"], env)
+    it = iter(res)
+
+    def take(n):
+        return [next(it) for _ in range(n)]
+
+    A = _rows(take(36), 6, 6)
+    B = [_rows(take(12), 6, 2) for _ in range(n_m)]
+    D = [_rows(take(4), 2, 2) for _ in range(n_m)]
+    f_h = take(6)
+    f_p = [take(2) for _ in range(n_m)]
+    kin = take(7)
+
+    acc_h, acc_p = solve_arrowhead(A, B, D, f_h, f_p, ca.sqrt)
+    udot = list(acc_h) + [v for b in acc_p for v in b]
+    # xdot = [r_dot, q_dot, v_dot, w_dot, theta_dot, theta_ddot]
+    xdot = ca.vertcat(*kin, *acc_h, *[x[13 + 2 * n_m + j] for j in range(2 * n_m)],
+                      *[v for b in acc_p for v in b])
+
+    env_o = dict(env)
+    for s, v in zip(model.udot, udot, strict=True):
+        env_o[s] = v
+    y = ca.vertcat(*eval_kernel(kernels["outputs"], env_o))
+
+    n_speed = 6 + 2 * n_m
+    M = ca.SX.zeros(n_speed, n_speed)
+    for i in range(6):
+        for j in range(6):
+            M[i, j] = A[i][j]
+    for m in range(n_m):
+        c = 6 + 2 * m
+        for i in range(6):
+            for k in range(2):
+                M[i, c + k] = B[m][i][k]
+                M[c + k, i] = B[m][i][k]
+        for i in range(2):
+            for k in range(2):
+                M[c + i, c + k] = D[m][i][k]
+    f = ca.vertcat(*f_h, *[v for b in f_p for v in b])
+
+    fx = ca.Function(f"{name}_xdot", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
+    fy = ca.Function(f"{name}_outputs", [x, u, p], [y], ["x", "u", "p"], ["y"])
+    fM = ca.Function(f"{name}_mass_matrix", [x, p], [M], ["x", "p"], ["M"])
+    ff = ca.Function(f"{name}_forcing", [x, u, p], [f], ["x", "u", "p"], ["f"])
+
+    # One fixed RK4 step with u and p held (zero-order hold), as Simulink's ODE4. Built on MX
+    # calls of the xdot function so the saved file does not hold four inlined copies.
+    X, U, P, h = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("p", npar), ca.MX.sym("h")
+    k1 = fx(X, U, P)
+    k2 = fx(X + h / 2 * k1, U, P)
+    k3 = fx(X + h / 2 * k2, U, P)
+    k4 = fx(X + h * k3, U, P)
+    x_next = X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    frk = ca.Function(f"{name}_rk4_step", [X, U, P, h], [x_next], ["x", "u", "p", "h"], ["x_next"])
+    return {"xdot": fx, "outputs": fy, "mass_matrix": fM, "forcing": ff, "rk4_step": frk}
+
+
+def _rows(flat: list, n: int, m: int) -> list[list]:
+    return [flat[i * m : (i + 1) * m] for i in range(n)]
+
+
+def write_functions(funcs: dict[str, ca.Function], out_dir: Path, name: str) -> list[Path]:
+    paths = []
+    for key, fn in funcs.items():
+        path = out_dir / f"{name}_{key}.casadi"
+        fn.save(str(path))
+        paths.append(path)
+    return paths

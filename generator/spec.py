@@ -1,0 +1,97 @@
+"""Validated vehicle description: the plain data between the vehicle file and the derivation.
+
+Everything is SI (kg, m, kg*m^2, rad, rad/s). Frames and signs: docs/conventions.md.
+The parser (generator/vehicle.py) is the only producer; the derivation (generator/kane.py)
+reads the *structure* from it (tanks, modes, tank placement) and the emitters read the
+nominal values (default parameter vector, initial state).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+Vec3 = tuple[float, float, float]
+Mat3 = tuple[Vec3, Vec3, Vec3]
+
+
+@dataclass(frozen=True)
+class ModeSpec:
+    """One spherical-pendulum slosh mode (constant nominal values).
+
+    mass: bob mass m_i [kg] (> 0); length: rod length l_i [m] (> 0);
+    hinge_height: h_i, hinge above the tank bottom along the tank x axis [m];
+    initial_angles: (theta_y, theta_z) [rad]; initial_rates: their rates [rad/s].
+    """
+
+    mass: float
+    length: float
+    hinge_height: float
+    initial_angles: tuple[float, float] = (0.0, 0.0)
+    initial_rates: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class TankSpec:
+    """A tank: frame T (origin at the tank bottom on its axis), fixed liquid part and modes.
+
+    position: r_TS_S, tank origin relative to the F_S origin in F_S components [m].
+    dcm_ST: columns are the tank axes x_T, y_T, z_T in F_S components (orthonormal, right
+    handed); x_T points from the tank bottom to the top (along thrust).
+    fixed_mass m0 [kg] >= 0 at fixed_height h0 [m] on the tank axis;
+    fixed_inertia (I0_xx, I0_yy, I0_zz) about that point in tank axes [kg m^2] (>= 0).
+    fluid: a name, used later for properties; not used by the derivation.
+    """
+
+    name: str
+    position: Vec3
+    dcm_ST: Mat3
+    fluid: str
+    fixed_mass: float
+    fixed_height: float
+    fixed_inertia: Vec3
+    modes: tuple[ModeSpec, ...] = ()
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.modes)
+
+    @property
+    def axis_aligned(self) -> bool:
+        """True when the tank axes coincide with F_S (lets the derivation use exact 0/1)."""
+        ident = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        return self.dcm_ST == ident
+
+
+@dataclass(frozen=True)
+class DrySpec:
+    """Dry rigid body: mass [kg], CoM r_DS_S [m], inertia about its CoM in F_S axes [kg m^2]."""
+
+    mass: float
+    com: Vec3
+    inertia: Mat3
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Hub initial state: r_SN_N [m], q_SN (scalar first), v_SN_S [m/s], omega_SN_S [rad/s]."""
+
+    position: Vec3 = (0.0, 0.0, 0.0)
+    quaternion: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    velocity: Vec3 = (0.0, 0.0, 0.0)
+    angular_rate: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """A whole vehicle. `name` is a safe C identifier (validated by the parser)."""
+
+    name: str
+    source: str  # path of the vehicle file, for messages
+    dry: DrySpec
+    tanks: tuple[TankSpec, ...] = ()
+    initial: InitialState = field(default_factory=InitialState)
+    description: str = ""
+
+    @property
+    def n_modes(self) -> int:
+        return sum(t.n_modes for t in self.tanks)
