@@ -3,17 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
-
-
-def _ensure_fixed_hash_seed() -> None:
-    # sympy's cse walks sets of symbols; a fixed hash seed makes its output, and so the
-    # generated files, byte-identical from run to run.
-    if os.environ.get("PYTHONHASHSEED") != "0":
-        env = dict(os.environ, PYTHONHASHSEED="0")
-        os.execve(sys.executable, [sys.executable, "-m", "generator", *sys.argv[1:]], env)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,5 +32,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    _ensure_fixed_hash_seed()
     sys.exit(main())

@@ -189,7 +189,8 @@ def _summary(spec, lay, manifest) -> str:
         f"{spec.dry.mass + sum(t.fixed_mass + sum(m.mass for m in t.modes) for t in spec.tanks):g}"
         " kg",
         "",
-        "| tank | fluid | position in F_S [m] | modes | m0 [kg] | h0 [m] | m_i [kg] | l_i [m] | h_i [m] |",
+        "| tank | fluid | position in F_S [m] | modes | m0 [kg] | h0 [m] | m_i [kg] | l_i [m] "
+        "| h_i [m] |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for t in spec.tanks:

@@ -64,7 +64,8 @@ def _kernel_context(kernel: Kernel, sources: dict[sp.Symbol, tuple[str, int]], c
     ]
     missing = used - set(sources) - set(const_vals)
     if missing:
-        raise AssertionError(f"unbound symbols in kernel {kernel.name}: {sorted(map(str, missing))}")
+        names = sorted(map(str, missing))
+        raise AssertionError(f"unbound symbols in kernel {kernel.name}: {names}")
     arrays = sorted({r["array"] for r in reads})
     return {
         "reads": reads,

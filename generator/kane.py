@@ -97,8 +97,8 @@ def derive(spec: VehicleSpec, progress=None) -> SymbolicModel:
     v_S = svec(speeds_h[0:3])
     w_S = svec(speeds_h[3:6])
     S.set_ang_vel(N, w_S)
-    O = me.Point("O")
-    O.set_vel(N, v_S)
+    O_pt = me.Point("O")
+    O_pt.set_vel(N, v_S)
 
     # Derived inputs: normalised quaternion, C_NS, gravity in F_S components.
     qs = x[3:7]
@@ -122,12 +122,12 @@ def derive(spec: VehicleSpec, progress=None) -> SymbolicModel:
     g_S = svec(g_S_sym)
 
     bodies = []
-    loads = [(O, svec(u_in[0:3])), (S, svec(u_in[3:6]))]
+    loads = [(O_pt, svec(u_in[0:3])), (S, svec(u_in[3:6]))]
     masses: list[tuple[sp.Expr, me.Vector, me.Point]] = []  # (mass, r from O, point)
     rigid_inertia = []  # (inertia dyadic about own point) for rigid bodies rotating with S
 
     def place(name: str, r: me.Vector) -> me.Point:
-        pt = O.locatenew(name, r)
+        pt = O_pt.locatenew(name, r)
         pt.set_vel(N, v_S + r.dt(S) + (w_S ^ r))
         return pt
 
@@ -146,7 +146,7 @@ def derive(spec: VehicleSpec, progress=None) -> SymbolicModel:
     bobs: list[tuple[me.Point, me.Vector]] = []  # (point, r from O) per mode
     tank_axes = []
     mode_iter = iter(lay.modes)
-    for k, tank in enumerate(spec.tanks):
+    for tank in spec.tanks:
         say(f"tank {tank.name}")
         rT = []
         for i, c in enumerate(XYZ):
@@ -277,9 +277,9 @@ def _outputs(lay, sym, x, udot, S, N, masses, rigid_inertia, bobs, tank_axes, C,
         ke += m * (vel.T * vel)[0] / 2
         ang += m * (col(r) - com).cross(vel)
     for inertia in rigid_inertia:
-        I = sp.Matrix([[plain(e) for e in row] for row in inertia.to_matrix(S).tolist()])
-        ke += (w.T * I * w)[0] / 2
-        ang += I * w
+        inertia_S = sp.Matrix([[plain(e) for e in row] for row in inertia.to_matrix(S).tolist()])
+        ke += (w.T * inertia_S * w)[0] / 2
+        ang += inertia_S * w
     r_N = sp.Matrix(x[0:3])
     g_Svec = sp.Matrix(g_S)
     g_N = C * g_Svec  # C C^T = 1 for the normalised attitude

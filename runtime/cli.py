@@ -1,0 +1,90 @@
+"""Command line of the runtime (`python -m runtime …`) and the `slosh` umbrella command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from generator.schema import InputError
+
+
+def _progress_bar(label: str):
+    """A one-line progress bar on stderr (only when it is a terminal)."""
+    state = {"last": -1}
+    tty = sys.stderr.isatty()
+
+    def show(frac: float) -> None:
+        pct = int(100 * min(max(frac, 0.0), 1.0))
+        if pct == state["last"]:
+            return
+        state["last"] = pct
+        if tty:
+            bar = "#" * (pct // 4)
+            print(f"\r{label} [{bar:<25}] {pct:3d}%", end="", file=sys.stderr, flush=True)
+            if pct == 100:
+                print(file=sys.stderr)
+        elif pct % 25 == 0:
+            print(f"{label}: {pct}%", file=sys.stderr, flush=True)
+
+    return show
+
+
+def cmd_simulate(args) -> int:
+    from runtime.model import load_model
+    from runtime.scenario import check_against_model, load_scenario
+    from runtime.simulate import run
+
+    sc = load_scenario(args.scenario)
+    if args.backend:
+        sc.backend = args.backend
+    model = load_model(sc.vehicle, backend=sc.backend)
+    check_against_model(sc, model)
+    res = run(sc, model, progress=_progress_bar(f"simulate {model.name}"))
+    out_dir = Path(args.out) if args.out else None
+    csv_path = sc.csv or (out_dir / f"{model.name}.csv" if out_dir else None)
+    npz_path = sc.npz or (out_dir / f"{model.name}.npz" if out_dir else None)
+    if csv_path is None and npz_path is None:
+        csv_path = Path("results") / f"{sc.source.stem}.csv"
+        npz_path = Path("results") / f"{sc.source.stem}.npz"
+    written = [p for p in (csv_path and res.write_csv(csv_path),
+                           npz_path and res.write_npz(npz_path)) if p]
+    info = res.info
+    rt = sc.duration / info["wall_seconds"] if info["wall_seconds"] > 0 else float("inf")
+    print(f"{model.name}: {sc.duration:g} s simulated in {info['wall_seconds']:.2f} s "
+          f"({rt:.1f}x real time, {info['backend']} backend, {info['integrator']})")
+    for p in written:
+        print(f"  wrote {p}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m runtime")
+    sub = parser.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("simulate", help="run a scenario file")
+    s.add_argument("scenario", type=Path)
+    s.add_argument("--backend", choices=("c", "casadi"), help="override the scenario's backend")
+    s.add_argument("--out", help="folder for results (default: as in the scenario, or results/)")
+    s.set_defaults(func=cmd_simulate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from runtime.model import ModelError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (InputError, ModelError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+def slosh_main() -> int:
+    """`slosh build …` runs the generator; every other command goes to the runtime."""
+    argv = sys.argv[1:]
+    if argv and argv[0] == "build":
+        from generator.__main__ import main as generator_main
+
+        return generator_main(argv)
+    return main(argv)

@@ -1,0 +1,214 @@
+"""Load a generated model and evaluate it: one Python API over the CasADi and C backends.
+
+    model = load_model("one_tank", backend="c")     # or a vehicle file, or a folder
+    xdot = model.xdot(x, u, p)
+
+The C backend compiles generated/<name>/<name>_model.c once into a shared library cached
+under build/lib/ (keyed by the source hash) and calls it through ctypes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+GENERATED = ROOT / "generated"
+LIB_CACHE = ROOT / "build" / "lib"
+CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror"]
+
+
+class ModelError(RuntimeError):
+    """A model cannot be loaded or evaluated (missing files, singular mass matrix)."""
+
+
+class Model:
+    """A generated vehicle model. Vectors follow docs/conventions.md (names in `states` ...)."""
+
+    def __init__(self, folder: Path, manifest: dict, backend: str):
+        self.folder = folder
+        self.manifest = manifest
+        self.backend = backend
+        self.name: str = manifest["name"]
+        self.states: tuple[str, ...] = tuple(manifest["states"])
+        self.inputs: tuple[str, ...] = tuple(manifest["inputs"])
+        self.params: tuple[str, ...] = tuple(manifest["params"])
+        self.outputs: tuple[str, ...] = tuple(manifest["outputs"])
+        self.tanks: list[dict] = manifest["tanks"]
+        self.nx, self.nu, self.np, self.ny = (len(v) for v in (
+            self.states, self.inputs, self.params, self.outputs))
+        self.n_modes: int = manifest["sizes"]["n_modes"]
+        self.n_speeds = 6 + 2 * self.n_modes
+        self._index = {
+            kind: {n: i for i, n in enumerate(names)}
+            for kind, names in (("x", self.states), ("u", self.inputs), ("p", self.params),
+                                ("y", self.outputs))
+        }
+
+    # --- names -----------------------------------------------------------------------------
+    def index(self, kind: str, name: str) -> int:
+        """Position of `name` in vector `kind` ('x', 'u', 'p' or 'y')."""
+        try:
+            return self._index[kind][name]
+        except KeyError:
+            raise KeyError(f"{self.name}: no {kind!r} entry named {name!r}") from None
+
+    def slice_modes(self) -> tuple[slice, slice]:
+        """Slices of the pendulum angles and angle rates in x."""
+        n = 2 * self.n_modes
+        return slice(13, 13 + n), slice(13 + n, 13 + 2 * n)
+
+    def nominal_params(self) -> np.ndarray:
+        return np.array(self.manifest["nominal_params"], dtype=float)
+
+    def initial_state(self) -> np.ndarray:
+        return np.array(self.manifest["initial_state"], dtype=float)
+
+    # --- evaluation (backends override) ----------------------------------------------------
+    def xdot(self, x, u, p) -> np.ndarray:
+        raise NotImplementedError
+
+    def outputs_at(self, x, u, p) -> np.ndarray:
+        raise NotImplementedError
+
+    def mass_matrix(self, x, p) -> np.ndarray:
+        raise NotImplementedError
+
+    def forcing(self, x, u, p) -> np.ndarray:
+        raise NotImplementedError
+
+    def rk4_step(self, x, u, p, h: float) -> np.ndarray:
+        raise NotImplementedError
+
+
+class CasadiModel(Model):
+    def __init__(self, folder: Path, manifest: dict):
+        super().__init__(folder, manifest, "casadi")
+        import casadi as ca
+
+        self._f = {}
+        for key in ("xdot", "outputs", "mass_matrix", "forcing", "rk4_step"):
+            path = folder / f"{self.name}_{key}.casadi"
+            if not path.is_file():
+                raise ModelError(f"{path}: missing; regenerate with `python -m generator build`")
+            self._f[key] = ca.Function.load(str(path))
+
+    def function(self, key: str):
+        """The casadi.Function itself (for AD, linearisation, embedding in OCPs)."""
+        return self._f[key]
+
+    def xdot(self, x, u, p):
+        return np.asarray(self._f["xdot"](x, u, p)).ravel()
+
+    def outputs_at(self, x, u, p):
+        return np.asarray(self._f["outputs"](x, u, p)).ravel()
+
+    def mass_matrix(self, x, p):
+        return np.asarray(self._f["mass_matrix"](x, p))
+
+    def forcing(self, x, u, p):
+        return np.asarray(self._f["forcing"](x, u, p)).ravel()
+
+    def rk4_step(self, x, u, p, h):
+        return np.asarray(self._f["rk4_step"](x, u, p, h)).ravel()
+
+
+_DP = ctypes.POINTER(ctypes.c_double)
+
+
+def _as_c(a, n: int, what: str) -> np.ndarray:
+    arr = np.ascontiguousarray(a, dtype=float)
+    if arr.shape != (n,):
+        raise ValueError(f"{what}: expected shape ({n},), got {arr.shape}")
+    return arr
+
+
+class CModel(Model):
+    def __init__(self, folder: Path, manifest: dict):
+        super().__init__(folder, manifest, "c")
+        lib_path = compile_shared(folder / f"{self.name}_model.c")
+        self._lib = ctypes.CDLL(str(lib_path))
+        for fn in ("xdot", "outputs", "forcing"):
+            getattr(self._lib, f"{self.name}_{fn}").argtypes = [_DP, _DP, _DP, _DP]
+        self._lib[f"{self.name}_mass_matrix"].argtypes = [_DP, _DP, _DP]
+        self._lib[f"{self.name}_rk4_step"].argtypes = [_DP, _DP, _DP, ctypes.c_double, _DP]
+
+    def _call(self, fn: str, n_out: int, *args) -> np.ndarray:
+        out = np.empty(n_out)
+        ptrs = [a.ctypes.data_as(_DP) if isinstance(a, np.ndarray) else a for a in args]
+        status = self._lib[f"{self.name}_{fn}"](*ptrs, out.ctypes.data_as(_DP))
+        if status != 0:
+            raise ModelError(f"{self.name}_{fn}: mass matrix not positive definite "
+                             "(pendulum at its joint singularity?)")
+        return out
+
+    def _xup(self, x, u, p):
+        return (_as_c(x, self.nx, "x"), _as_c(u, self.nu, "u"), _as_c(p, self.np, "p"))
+
+    def xdot(self, x, u, p):
+        return self._call("xdot", self.nx, *self._xup(x, u, p))
+
+    def outputs_at(self, x, u, p):
+        return self._call("outputs", self.ny, *self._xup(x, u, p))
+
+    def mass_matrix(self, x, p):
+        M = self._call("mass_matrix", self.n_speeds**2, _as_c(x, self.nx, "x"),
+                       _as_c(p, self.np, "p"))
+        return M.reshape(self.n_speeds, self.n_speeds)
+
+    def forcing(self, x, u, p):
+        return self._call("forcing", self.n_speeds, *self._xup(x, u, p))
+
+    def rk4_step(self, x, u, p, h):
+        return self._call("rk4_step", self.nx, *self._xup(x, u, p), ctypes.c_double(h))
+
+
+def compile_shared(source: Path, cache: Path = LIB_CACHE) -> Path:
+    """Compile a generated C file into a cached shared library (atomic, keyed by hash)."""
+    digest = hashlib.sha256(source.read_bytes()).hexdigest()[:16]
+    cache.mkdir(parents=True, exist_ok=True)
+    lib = cache / f"lib{source.stem}-{digest}.so"
+    if lib.is_file():
+        return lib
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        raise ModelError(f"C compiler {cc!r} not found (set CC)")
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=cache)
+    os.close(fd)
+    cmd = [cc, *CFLAGS, "-o", tmp, str(source), "-lm"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        os.unlink(tmp)
+        raise ModelError(f"compiling {source} failed:\n{res.stderr}")
+    os.replace(tmp, lib)
+    return lib
+
+
+def load_model(what: str | Path, backend: str = "casadi") -> Model:
+    """Load a model by vehicle name, generated folder, or vehicle file (built if needed)."""
+    path = Path(what)
+    if path.suffix in (".yaml", ".yml"):
+        from generator.build import build
+
+        folder = build(path).out_dir
+    elif path.is_dir():
+        folder = path
+    else:
+        folder = GENERATED / str(what)
+    manifest_path = folder / "manifest.json"
+    if not manifest_path.is_file():
+        raise ModelError(f"{folder}: no generated model (run `python -m generator build`)")
+    manifest = json.loads(manifest_path.read_text())
+    if backend == "casadi":
+        return CasadiModel(folder, manifest)
+    if backend == "c":
+        return CModel(folder, manifest)
+    raise ModelError(f"backend: got {backend!r}: expected 'casadi' or 'c'")

@@ -1,0 +1,99 @@
+"""Simulation results as named channels, written to CSV and NPZ atomically."""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class Results:
+    """Samples of time, states and outputs. `channel(name)` finds any of them by name."""
+
+    vehicle: str
+    state_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    t: list[float] = field(default_factory=list)
+    x: list[np.ndarray] = field(default_factory=list)
+    y: list[np.ndarray] = field(default_factory=list)
+    info: dict = field(default_factory=dict)
+
+    def append(self, t: float, x: np.ndarray, y: np.ndarray) -> None:
+        self.t.append(float(t))
+        self.x.append(np.array(x, dtype=float))
+        self.y.append(np.array(y, dtype=float))
+
+    @property
+    def time(self) -> np.ndarray:
+        return np.asarray(self.t)
+
+    @property
+    def X(self) -> np.ndarray:
+        return np.vstack(self.x)
+
+    @property
+    def Y(self) -> np.ndarray:
+        return np.vstack(self.y)
+
+    def channels(self) -> dict[str, np.ndarray]:
+        """time, every state, then every output not already a state (pendulum angles are)."""
+        out = {"time": self.time}
+        X, Y = self.X, self.Y
+        for i, n in enumerate(self.state_names):
+            out[n] = X[:, i]
+        for i, n in enumerate(self.output_names):
+            if n not in out:
+                out[n] = Y[:, i]
+        return out
+
+    def channel(self, name: str) -> np.ndarray:
+        ch = self.channels()
+        if name not in ch:
+            raise KeyError(f"no channel {name!r}")
+        return ch[name]
+
+    def write_csv(self, path: str | Path) -> Path:
+        ch = self.channels()
+        names = list(ch)
+        data = np.column_stack([ch[n] for n in names])
+
+        def write(f):
+            w = csv.writer(f)
+            w.writerow(names)
+            for row in data:
+                w.writerow([repr(float(v)) for v in row])
+
+        return _atomic(Path(path), write, text=True)
+
+    def write_npz(self, path: str | Path) -> Path:
+        ch = self.channels()
+
+        def write(f):
+            np.savez(f, names=np.array(list(ch)), vehicle=np.array(self.vehicle), **ch)
+
+        return _atomic(Path(path), write, text=False)
+
+
+def _atomic(path: Path, writer, text: bool) -> Path:
+    """Write through a temporary file in the same folder, then rename (no half-written file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w" if text else "wb", newline="" if text else None) as f:
+            writer(f)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def load_npz(path: str | Path) -> dict[str, np.ndarray]:
+    with np.load(path) as data:
+        return {str(n): data[str(n)] for n in data["names"]}
