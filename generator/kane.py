@@ -54,6 +54,14 @@ def _vec_matrix(v: me.Vector, frame: me.ReferenceFrame) -> sp.Matrix:
     return v.to_matrix(frame) if v != 0 else sp.zeros(3, 1)
 
 
+def _kd_solve(A: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
+    """theta_dot = rates is an identity system. With no pendula at all sympy still builds a
+    1x1 zero "system" from the empty list; its solution is never used, so return zeros."""
+    if A.is_zero_matrix:
+        return sp.zeros(*b.shape)
+    return A.LUsolve(b)
+
+
 def derive(spec: VehicleSpec, progress=None) -> SymbolicModel:
     """Derive the equations of motion of `spec` with sympy's KanesMethod."""
     say = progress or (lambda msg: None)
@@ -204,7 +212,7 @@ def derive(spec: VehicleSpec, progress=None) -> SymbolicModel:
 
     say(f"KanesMethod: {len(speeds)} generalized speeds, {len(bodies)} bodies")
     kd = [a.diff(t) - w for a, w in zip(angles, rates, strict=True)]
-    kane = me.KanesMethod(N, q_ind=angles, u_ind=speeds, kd_eqs=kd)
+    kane = me.KanesMethod(N, q_ind=angles, u_ind=speeds, kd_eqs=kd, kd_eqs_solver=_kd_solve)
     kane.kanes_equations(bodies, loads)
     M_full = kane.mass_matrix
     f_full = kane.forcing

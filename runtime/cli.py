@@ -41,10 +41,15 @@ def cmd_simulate(args) -> int:
     model = load_model(sc.vehicle, backend=sc.backend)
     check_against_model(sc, model)
     res = run(sc, model, progress=_progress_bar(f"simulate {model.name}"))
-    out_dir = Path(args.out) if args.out else None
-    csv_path = sc.csv or (out_dir / f"{model.name}.csv" if out_dir else None)
-    npz_path = sc.npz or (out_dir / f"{model.name}.npz" if out_dir else None)
-    if csv_path is None and npz_path is None:
+    # --out DIR overrides the scenario's output folder (file names kept, CSV and NPZ both
+    # written); without it, the scenario's output paths, or results/<scenario stem>.csv/.npz.
+    if args.out:
+        out_dir = Path(args.out)
+        csv_path = out_dir / (sc.csv.name if sc.csv else f"{sc.source.stem}.csv")
+        npz_path = out_dir / (sc.npz.name if sc.npz else f"{sc.source.stem}.npz")
+    elif sc.csv or sc.npz:
+        csv_path, npz_path = sc.csv, sc.npz
+    else:
         csv_path = Path("results") / f"{sc.source.stem}.csv"
         npz_path = Path("results") / f"{sc.source.stem}.npz"
     written = [p for p in (csv_path and res.write_csv(csv_path),

@@ -55,8 +55,14 @@ def adaptive(rhs: Rhs, x0: np.ndarray, t0: float, t_end: float, sample_dt: float
              on_sample: Sample, rtol: float = 1e-9, atol: float = 1e-12,
              max_step: float = np.inf) -> np.ndarray:
     """Adaptive DOP853 (8th-order Dormand-Prince) with dense output at a fixed sample rate."""
-    times = np.arange(t0, t_end + 0.5 * sample_dt, sample_dt)
-    times[-1] = min(times[-1], t_end)
+    # Samples every sample_dt from t0, and always at t_end (the last interval is shortened to
+    # land on it, as rk4 does).
+    n = int(np.floor((t_end - t0) / sample_dt + 1e-9))
+    times = np.minimum(t0 + sample_dt * np.arange(n + 1), t_end)
+    if t_end - times[-1] > 1e-9 * sample_dt:
+        times = np.append(times, t_end)
+    else:
+        times[-1] = t_end
     sol = solve_ivp(rhs, (t0, t_end), np.asarray(x0, dtype=float), method="DOP853",
                     t_eval=times, rtol=rtol, atol=atol, max_step=max_step)
     if not sol.success:

@@ -84,6 +84,10 @@ def _atomic(path: Path, writer, text: bool) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
+        # mkstemp creates the file with mode 0600; give it the usual permissions (umask).
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)
         with os.fdopen(fd, "w" if text else "wb", newline="" if text else None) as f:
             writer(f)
         os.replace(tmp, path)

@@ -94,7 +94,7 @@ def load_scenario(path: str | Path) -> Scenario:
     sc.description = doc.string("description", "")
     sc.backend = doc.choice("backend", ("c", "casadi"), "c")
     sc.integrator = doc.choice("integrator", ("rk4", "adaptive"), "rk4")
-    sc.duration = doc.number("duration", positive=True)
+    sc.duration = doc.number("duration", 10.0, positive=True)
     sc.t0 = doc.number("start_time", 0.0)
     sc.step = doc.number("step", 0.01, positive=True)
     sc.sample_every = doc.integer("sample_every", 1, 10**9, default=1)
@@ -167,5 +167,6 @@ def check_against_model(sc: Scenario, model) -> None:
     for name in sc.initial:
         if name not in model.states:
             tag = name.split("_", 2)[-1]
-            raise InputError(str(sc.source), "initial", repr(tag),
+            key = "rates_deg_s" if name.startswith("dtheta_") else "angles_deg"
+            raise InputError(str(sc.source), f"initial.{key}.{tag}", repr(tag),
                              f"a mode tag of {model.name}: {', '.join(sorted(tags)) or 'none'}")

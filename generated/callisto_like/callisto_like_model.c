@@ -582,7 +582,8 @@ static int solve(const double *blk, double *udot)
         const double *fp = blk + OFF_FP + 2 * m;
         double *Di = Dinv + 4 * m;
         const double det = D[0] * D[3] - D[1] * D[2];
-        if (!(det > 0.0)) {
+        /* det/D11^2 = cos^2(theta_z): stop within ~1e-6 rad of the joint singularity */
+        if (!(det > 1e-12 * D[3] * D[3])) {
             return -1;
         }
         Di[0] = D[3] / det;
