@@ -71,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--backend", choices=("c", "casadi"), help="override the scenario's backend")
     s.add_argument("--out", help="folder for results (default: as in the scenario, or results/)")
     s.set_defaults(func=cmd_simulate)
+    from runtime.linearize import add_linearize_parser
+
+    add_linearize_parser(sub)
     return parser
 
 
@@ -82,6 +85,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (InputError, ModelError) as err:
         print(f"error: {err}", file=sys.stderr)
+        return 2
+    except FloatingPointError as err:  # the integrators' one-line "state became non-finite"
+        where = getattr(args, "scenario", args.command)
+        print(f"error: {where}: simulation failed: {err}", file=sys.stderr)
         return 2
 
 

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference_dynamics import (
+
+from generator.spec import DrySpec, InitialState, ModeSpec, TankSpec, VehicleSpec
+from tests.reference_dynamics import (
     initial_state,
     n_inputs,
     n_params,
@@ -16,8 +18,6 @@ from reference_dynamics import (
     reference_outputs,
     reference_xdot,
 )
-
-from generator.spec import DrySpec, InitialState, ModeSpec, TankSpec, VehicleSpec
 
 IDENT = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
