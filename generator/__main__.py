@@ -1,4 +1,5 @@
-"""Command line: `python -m generator build vehicles/X.yaml [--out generated] [--force]`."""
+"""Command line: `python -m generator build vehicles/X.yaml [--out generated] [--force]` and
+`python -m generator fmu vehicles/X.yaml`."""
 
 from __future__ import annotations
 
@@ -8,6 +9,11 @@ from pathlib import Path
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "fmu":
+        from generator.emit_fmu import cli_fmu
+
+        return cli_fmu(argv[1:])
     parser = argparse.ArgumentParser(prog="python -m generator", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="derive and emit the model of one or more vehicles")
@@ -15,6 +21,7 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--out", type=Path, default=None, help="output root (default: generated/)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.add_argument("--quiet", action="store_true")
+    sub.add_parser("fmu", help="export FMI 2.0 FMUs (see `python -m generator fmu --help`)")
     args = parser.parse_args(argv)
 
     from generator.build import ROOT, build

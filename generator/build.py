@@ -51,9 +51,12 @@ def tool_versions() -> dict[str, str]:
 
 
 def generator_sha256() -> str:
-    """Hash of everything that shapes the output besides the vehicle file."""
+    """Hash of everything that shapes the output besides the vehicle file (the FMU export and
+    the command line do not)."""
     h = hashlib.sha256()
-    files = sorted((ROOT / "generator").glob("*.py")) + sorted((ROOT / "templates").rglob("*.j2"))
+    skip = {"__main__.py", "emit_fmu.py"}
+    files = [f for f in sorted((ROOT / "generator").glob("*.py")) if f.name not in skip]
+    files += sorted((ROOT / "templates" / "c").glob("*.j2"))
     for f in files:
         h.update(f.relative_to(ROOT).as_posix().encode())
         h.update(f.read_bytes())

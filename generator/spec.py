@@ -31,6 +31,37 @@ class ModeSpec:
 
 
 @dataclass(frozen=True)
+class GeometrySpec:
+    """Tank of revolution: shape 'cylinder' (flat ends), 'sphere' or 'capsule' (cylinder with
+    hemispherical ends); radius [m]; length = cylinder height, or a capsule's straight part."""
+
+    shape: str
+    radius: float
+    length: float = 0.0
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """User table of slosh parameters against liquid mass [kg] or fill fraction [-].
+
+    columns: 'I0' and per mode 'm<i>', 'l<i>', 'h<i>'; plus 'h_liq' (liquid CoM height, so
+    m0 and h0 follow from eqs. (1), (2)) or 'm0' and 'h0' (then checked against them).
+    """
+
+    against: str
+    abscissa: tuple[float, ...]
+    columns: tuple[tuple[str, tuple[float, ...]], ...]
+    capacity: float | None = None  # kg; needed when against == 'fill'
+
+
+@dataclass(frozen=True)
+class FluidSpec:
+    name: str
+    density: float  # kg/m^3
+    viscosity: float  # kinematic, m^2/s
+
+
+@dataclass(frozen=True)
 class TankSpec:
     """A tank: frame T (origin at the tank bottom on its axis), fixed liquid part and modes.
 
@@ -50,6 +81,17 @@ class TankSpec:
     fixed_height: float
     fixed_inertia: Vec3
     modes: tuple[ModeSpec, ...] = ()
+    # Fill-dependent parameters (draining): from the geometry or from a user table; the
+    # constant `fixed`/`modes` values are then those at `liquid_mass`.
+    fluid_props: FluidSpec | None = None
+    geometry: GeometrySpec | None = None
+    table: TableSpec | None = None
+    liquid_mass: float | None = None  # initial load [kg]
+    damping_ratio: tuple[float, ...] | None = None  # per mode; None: correlation or 0
+
+    @property
+    def drains(self) -> bool:
+        return self.geometry is not None or self.table is not None
 
     @property
     def n_modes(self) -> int:
@@ -82,6 +124,33 @@ class InitialState:
 
 
 @dataclass(frozen=True)
+class UnitSpec:
+    """One nozzle: mounting point r [m] and nominal thrust direction d (unit), both in F_S."""
+
+    position: Vec3
+    direction: Vec3
+
+
+@dataclass(frozen=True)
+class PropulsorSpec:
+    """An engine (kind 'engine': one unit, optional gimbal) or a thruster cluster (kind
+    'thrusters': one command per unit). Mass flow = thrust / (isp * g0), split by the
+    mixture ratio (O/F by mass) between the 'oxidizer' and 'fuel' feeds, or all from
+    'propellant'. A feed is a tuple of parallel branches; each branch is a tuple of tanks in
+    series, drained first to last (the paper's upper-before-bottom tanks)."""
+
+    name: str
+    kind: str
+    thrust: float  # N per unit at full throttle
+    isp: float  # s
+    units: tuple[UnitSpec, ...]
+    feeds: tuple[tuple[str, tuple[tuple[str, ...], ...]], ...]
+    mixture_ratio: float | None = None
+    throttle_range: tuple[float, float] = (0.0, 1.0)
+    gimbal_max: float = 0.0  # rad
+
+
+@dataclass(frozen=True)
 class VehicleSpec:
     """A whole vehicle. `name` is a safe C identifier (validated by the parser)."""
 
@@ -91,6 +160,7 @@ class VehicleSpec:
     tanks: tuple[TankSpec, ...] = ()
     initial: InitialState = field(default_factory=InitialState)
     description: str = ""
+    propulsion: tuple[PropulsorSpec, ...] = ()
 
     @property
     def n_modes(self) -> int:

@@ -7,12 +7,15 @@ value and what was expected; no KeyError/TypeError/yaml error escapes for bad in
 
 from __future__ import annotations
 
+import csv
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from generator import fluids, propellant
 from generator.schema import (
     IDENTIFIER_TEXT,
     InputError,
@@ -22,7 +25,19 @@ from generator.schema import (
     read_document,
     show,
 )
-from generator.spec import DrySpec, InitialState, Mat3, ModeSpec, TankSpec, VehicleSpec
+from generator.spec import (
+    DrySpec,
+    FluidSpec,
+    GeometrySpec,
+    InitialState,
+    Mat3,
+    ModeSpec,
+    PropulsorSpec,
+    TableSpec,
+    TankSpec,
+    UnitSpec,
+    VehicleSpec,
+)
 
 MAX_MODES = 3
 AXIS_TOL = 1e-6  # unit norm / orthogonality of the tank axes as written in the file
@@ -35,10 +50,11 @@ VehicleError = InputError
 
 _IDENTITY: Mat3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
-_TOP_KEYS = ("name", "description", "dry", "tanks", "initial")
+_TOP_KEYS = ("name", "description", "dry", "tanks", "initial", "engines", "thrusters")
 _DRY_KEYS = ("mass", "com", "inertia")
 _TANK_KEYS = (
     "name", "position", "x_axis", "y_axis", "fluid", "slosh_modes", "fixed", "modes", "liquid",
+    "geometry", "table", "liquid_mass", "damping_ratio",
 )
 _FIXED_KEYS = ("mass", "height", "inertia")
 _MODE_KEYS = ("mass", "length", "hinge_height", "initial_angles_deg", "initial_rates_deg_s")
@@ -119,17 +135,13 @@ def _scale(a: tuple[float, ...], s: float) -> tuple[float, ...]:
 
 def _mode(file: str, path: str, raw: Any) -> ModeSpec:
     node = Map(file, path, raw, _MODE_KEYS, required=("mass", "length", "hinge_height"))
-    theta_y, theta_z = node.numbers("initial_angles_deg", 2, (0.0, 0.0))
-    if not abs(theta_z) < 90.0:
-        raise VehicleError(file, f"{node.field('initial_angles_deg')}[1]", show(theta_z),
-                           "|theta_z| < 90 deg (the pendulum joint is singular at 90 deg)")
-    rates = node.numbers("initial_rates_deg_s", 2, (0.0, 0.0))
+    angles, rates = _mode_angles(node)
     return ModeSpec(
         mass=node.number("mass", positive=True),
         length=node.number("length", positive=True),
         hinge_height=node.number("hinge_height"),
-        initial_angles=(math.radians(theta_y), math.radians(theta_z)),
-        initial_rates=(math.radians(rates[0]), math.radians(rates[1])),
+        initial_angles=angles,
+        initial_rates=rates,
     )
 
 
@@ -156,25 +168,177 @@ def _check_liquid(node: Map, m0: float, h0: float, modes: tuple[ModeSpec, ...]) 
                     f"exceeds {EQ_TOL:g} relative")
 
 
+def _fluid(node: Map) -> tuple[str, FluidSpec | None]:
+    """A known fluid by name, or a mapping {name, density, viscosity} for a user fluid."""
+    raw = node.get("fluid")
+    if isinstance(raw, dict):
+        f = node.mapping("fluid", ("name", "density", "viscosity"), ("name", "density",
+                                                                       "viscosity"))
+        name = f.string("name")
+        return name, FluidSpec(name, f.number("density", positive=True),
+                               f.number("viscosity", positive=True))
+    name = node.string("fluid")
+    if not name.strip() or not name.isprintable():
+        node.fail("fluid", name, "a non-empty one-line name")
+    try:
+        known = fluids.fluid(name)
+    except KeyError:
+        return name, None  # only an error when the tank needs properties (checked below)
+    return name, FluidSpec(known.name, known.density, known.kinematic_viscosity)
+
+
+def _geometry(node: Map) -> GeometrySpec | None:
+    g = node.mapping("geometry", ("shape", "radius", "length"), ("shape", "radius"))
+    if g is None:
+        return None
+    shape = g.choice("shape", ("cylinder", "sphere", "capsule"))
+    radius = g.number("radius", positive=True)
+    if shape == "sphere":
+        if g.get("length") is not None:
+            g.fail("length", g.get("length"), "no length for a sphere")
+        return GeometrySpec(shape, radius, 0.0)
+    length = g.number("length", positive=(shape == "cylinder"), nonnegative=True)
+    return GeometrySpec(shape, radius, length)
+
+
+def _table(node: Map, n_modes: int) -> TableSpec | None:
+    t = node.mapping("table", ("against", "capacity", "rows", "file"), ("against",))
+    if t is None:
+        return None
+    against = t.choice("against", ("liquid_mass", "fill"))
+    capacity = t.number("capacity", positive=True) if t.get("capacity") is not None else None
+    if against == "fill" and capacity is None:
+        t.fail("capacity", None, "the tank capacity [kg] (needed when against: fill)")
+    if (t.get("rows") is None) == (t.get("file") is None):
+        t.fail("rows", t.get("rows"), "either rows (inline) or file (CSV), not both")
+    if t.get("file") is not None:
+        rows = _csv_rows(t, "file")
+    else:
+        rows = t.get("rows")
+        if not isinstance(rows, dict):
+            t.fail("rows", rows, "a mapping of column name to a list of numbers")
+    needed = ["I0"] + [f"{c}{i}" for i in range(1, n_modes + 1) for c in ("m", "l", "h")]
+    allowed = (against, "h_liq", "m0", "h0", *needed)
+    cols = Map(t.file, t.field("rows" if t.get("rows") is not None else "file"), rows, allowed,
+               (against, *needed))
+    if cols.get("h_liq") is None and (cols.get("m0") is None or cols.get("h0") is None):
+        cols.fail("h_liq", None, "column h_liq, or both m0 and h0")
+    x = cols.get(against)
+    if not isinstance(x, list) or len(x) < 2:
+        cols.fail(against, x, "a list of at least 2 numbers")
+    n = len(x)
+    columns = []
+    for key in (against, "h_liq", "m0", "h0", *needed):
+        if cols.get(key) is not None:
+            columns.append((key, cols.numbers(key, n)))
+    abscissa = columns.pop(0)[1]
+    return TableSpec(against, abscissa, tuple(columns), capacity)
+
+
+def _csv_rows(t: Map, key: str) -> dict[str, list[float]]:
+    """A CSV table (header line of column names) next to the vehicle file."""
+    path = (Path(t.file).resolve().parent / t.string(key))
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        t.fail(key, t.get(key), f"a readable CSV file ({exc.strerror})")
+    reader = csv.reader(line for line in text.splitlines() if line.strip()
+                        and not line.lstrip().startswith("#"))
+    rows = list(reader)
+    if not rows:
+        t.fail(key, t.get(key), "a CSV file with a header line")
+    header = [h.strip() for h in rows[0]]
+    data: dict[str, list[float]] = {h: [] for h in header}
+    for r, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            t.fail(key, f"{path.name} line {r}", f"{len(header)} values per line")
+        for h, v in zip(header, row, strict=True):
+            try:
+                data[h].append(float(v))
+            except ValueError:
+                t.fail(key, f"{path.name} line {r}: {v!r}", "numbers")
+    return data
+
+
 def _tank(file: str, path: str, raw: Any) -> TankSpec:
     node = Map(file, path, raw, _TANK_KEYS,
-                required=("name", "position", "fluid", "slosh_modes", "fixed"))
+               required=("name", "position", "fluid", "slosh_modes"))
     name = node.identifier("name")
     position = node.vec3("position")
     dcm = _tank_axes(node)
-    fluid = node.string("fluid")
-    if not fluid.strip() or not fluid.isprintable():
-        node.fail("fluid", fluid, "a non-empty one-line name")
+    fluid, props = _fluid(node)
     n_modes = node.integer("slosh_modes", 0, MAX_MODES)
     items = node.items("modes")
     if len(items) > MAX_MODES:
         raise VehicleError(file, node.field("modes"), f"{len(items)} modes",
                            f"at most {MAX_MODES} modes per tank")
+    geometry = _geometry(node)
+    table = _table(node, n_modes)
+    if geometry is not None and table is not None:
+        node.fail("table", "(table)", "either geometry or table, not both")
+    gamma = None
+    if node.get("damping_ratio") is not None:
+        gamma = node.numbers("damping_ratio", n_modes, nonnegative=True)
+    if geometry is None and table is None:
+        return _constant_tank(node, name, position, dcm, fluid, props, n_modes, items, gamma)
+
+    # Fill-dependent tank: the constant values are those at the initial load.
+    for key in ("fixed", "liquid"):
+        if node.get(key) is not None:
+            node.fail(key, "(given)", "no fixed/liquid block when geometry or table is given "
+                      "(they are computed)")
+    if props is None and geometry is not None:
+        node.fail("fluid", fluid, "a known fluid (" + ", ".join(fluids.known_fluid_names())
+                  + ") or {name, density, viscosity}")
+    load = node.number("liquid_mass", positive=True)
+    if items and len(items) != n_modes:
+        node.fail("slosh_modes", n_modes, f"the number of entries in modes ({len(items)})")
+    initial = [_mode_initial(file, p, item) for p, item in items] or [((0.0, 0.0), (0.0, 0.0))
+                                                                      ] * n_modes
+    spec = TankSpec(name=name, position=position, dcm_ST=dcm, fluid=fluid, fixed_mass=0.0,
+                    fixed_height=0.0, fixed_inertia=(0.0, 0.0, 0.0), fluid_props=props,
+                    geometry=geometry, table=table, liquid_mass=load, damping_ratio=gamma)
+    try:
+        emm = propellant.nominal_parameters(spec, n_modes)
+    except ValueError as exc:
+        node.fail("table" if table is not None else "liquid_mass",
+                  "(table)" if table is not None else load, str(exc))
+    modes = tuple(
+        ModeSpec(m, length, h, angles, rates)
+        for (m, length, h), (angles, rates) in zip(emm.modes, initial, strict=True)
+    )
+    return replace(spec, fixed_mass=emm.m0, fixed_height=emm.h0,
+                   fixed_inertia=(0.0, emm.I0, emm.I0), modes=modes)
+
+
+def _mode_initial(file: str, path: str, raw: Any):
+    node = Map(file, path, raw, ("initial_angles_deg", "initial_rates_deg_s"))
+    m = _mode_angles(node)
+    return m
+
+
+def _mode_angles(node: Map):
+    theta_y, theta_z = node.numbers("initial_angles_deg", 2, (0.0, 0.0))
+    if not abs(theta_z) < 90.0:
+        raise VehicleError(node.file, f"{node.field('initial_angles_deg')}[1]", show(theta_z),
+                           "|theta_z| < 90 deg (the pendulum joint is singular at 90 deg)")
+    rates = node.numbers("initial_rates_deg_s", 2, (0.0, 0.0))
+    return ((math.radians(theta_y), math.radians(theta_z)),
+            (math.radians(rates[0]), math.radians(rates[1])))
+
+
+def _constant_tank(node, name, position, dcm, fluid, props, n_modes, items, gamma) -> TankSpec:
+    file = node.file
+    if node.get("fixed") is None:
+        node.fail("fixed", None, "a fixed block (or geometry/table for fill-dependent values)")
+    if node.get("liquid_mass") is not None:
+        node.fail("liquid_mass", node.get("liquid_mass"),
+                  "no liquid_mass for constant values (use liquid: {mass, com_height})")
     if len(items) != n_modes:
         node.fail("slosh_modes", n_modes,
                   f"the number of entries in modes ({len(items)})")
     fixed = Map(file, node.field("fixed"), node.get("fixed"), _FIXED_KEYS,
-                 required=("mass", "height"))
+                required=("mass", "height"))
     m0 = fixed.number("mass", nonnegative=True)
     h0 = fixed.number("height")
     i0 = fixed.numbers("inertia", 3, (0.0, 0.0, 0.0), nonnegative=True)
@@ -182,7 +346,8 @@ def _tank(file: str, path: str, raw: Any) -> TankSpec:
     _check_liquid(node, m0, h0, modes)
     return TankSpec(
         name=name, position=position, dcm_ST=dcm, fluid=fluid, fixed_mass=m0,
-        fixed_height=h0, fixed_inertia=(i0[0], i0[1], i0[2]), modes=modes,
+        fixed_height=h0, fixed_inertia=(i0[0], i0[1], i0[2]), modes=modes, fluid_props=props,
+        damping_ratio=gamma,
     )
 
 
@@ -215,6 +380,76 @@ def _initial(node: Map | None) -> InitialState:
     )
 
 
+_PROPULSOR_KEYS = ("name", "thrust", "isp", "position", "direction", "units", "feed",
+                   "mixture_ratio", "throttle_range", "gimbal_max_deg")
+_FEED_KEYS = ("oxidizer", "fuel", "propellant")
+
+
+def _propulsor(file: str, path: str, raw: Any, kind: str, tanks: dict[str, TankSpec]
+               ) -> PropulsorSpec:
+    """An engine (one nozzle: position, direction) or a thruster cluster (units: a list)."""
+    node = Map(file, path, raw, _PROPULSOR_KEYS, ("name", "thrust", "isp", "feed"))
+    name = node.identifier("name")
+    units = []
+    if kind == "engine":
+        for key in ("units",):
+            if node.get(key) is not None:
+                node.fail(key, "(given)", "position and direction (an engine has one nozzle)")
+        units.append(_unit(node))
+    else:
+        for key in ("position", "direction", "gimbal_max_deg"):
+            if node.get(key) is not None:
+                node.fail(key, node.get(key), "no such key on a thruster cluster (use units)")
+        for p, item in node.items("units"):
+            units.append(_unit(Map(file, p, item, ("position", "direction"),
+                                   ("position", "direction"))))
+        if not units:
+            node.fail("units", node.get("units"), "a non-empty list of {position, direction}")
+    feed = Map(file, node.field("feed"), node.get("feed"), _FEED_KEYS)
+    feeds = []
+    for key in _FEED_KEYS:
+        if feed.get(key) is None:
+            continue
+        branches = []
+        for bp, branch in feed.items(key):
+            if not isinstance(branch, list) or not branch:
+                raise VehicleError(file, bp, show(branch), "a list of tank names (in series)")
+            for i, tname in enumerate(branch):
+                where = f"{bp}[{i}]"
+                if tname not in tanks:
+                    raise VehicleError(file, where, show(tname),
+                                       "a tank name of this vehicle: " + ", ".join(tanks))
+                if not tanks[tname].drains:
+                    raise VehicleError(file, where, show(tname),
+                                       "a tank with geometry or table (so it can drain)")
+            branches.append(tuple(branch))
+        feeds.append((key, tuple(branches)))
+    keys = {k for k, _ in feeds}
+    mr = node.get("mixture_ratio")
+    if keys == {"oxidizer", "fuel"}:
+        mr = node.number("mixture_ratio", positive=True)
+    elif keys == {"propellant"}:
+        if mr is not None:
+            node.fail("mixture_ratio", mr, "no mixture ratio for a single propellant feed")
+    else:
+        feed.fail("propellant", sorted(keys), "either oxidizer and fuel, or propellant")
+    lo, hi = node.numbers("throttle_range", 2, (0.0, 1.0), nonnegative=True)
+    if not lo <= hi <= 1.0:
+        node.fail("throttle_range", [lo, hi], "[min, max] with 0 <= min <= max <= 1")
+    gimbal = math.radians(node.number("gimbal_max_deg", 0.0, nonnegative=True))
+    return PropulsorSpec(name, kind, node.number("thrust", positive=True),
+                         node.number("isp", positive=True), tuple(units), tuple(feeds),
+                         mr, (lo, hi), gimbal)
+
+
+def _unit(node: Map) -> UnitSpec:
+    d = node.vec3("direction")
+    norm = math.sqrt(_dot(d, d))
+    if abs(norm - 1.0) > AXIS_TOL:
+        node.fail("direction", list(d), f"a unit vector (norm is {norm:.9g})")
+    return UnitSpec(node.vec3("position"), _scale(d, 1.0 / norm))
+
+
 def load_vehicle(path: str | Path) -> VehicleSpec:
     """Read and validate a vehicle file; raise VehicleError for any problem in it."""
     file = str(path)
@@ -227,6 +462,15 @@ def load_vehicle(path: str | Path) -> VehicleSpec:
     dry_node = Map(file, "dry", top.get("dry"), _DRY_KEYS, required=_DRY_KEYS)
     tanks = [_tank(file, p, item) for p, item in top.items("tanks")]
     _check_tank_names(file, tanks)
+    by_name = {t.name: t for t in tanks}
+    propulsion = [_propulsor(file, p, item, "engine", by_name) for p, item in top.items("engines")]
+    propulsion += [_propulsor(file, p, item, "thrusters", by_name)
+                   for p, item in top.items("thrusters")]
+    seen: dict[str, int] = {}
+    for i, prop in enumerate(propulsion):
+        if prop.name in seen:
+            top.fail("engines", prop.name, "unique engine and thruster names")
+        seen[prop.name] = i
     return VehicleSpec(
         name=name,
         source=file,
@@ -234,4 +478,5 @@ def load_vehicle(path: str | Path) -> VehicleSpec:
         tanks=tuple(tanks),
         initial=_initial(top.mapping("initial", _INITIAL_KEYS)),
         description=top.string("description", ""),
+        propulsion=tuple(propulsion),
     )

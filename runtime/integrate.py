@@ -22,6 +22,15 @@ def normalize_quaternion(x: np.ndarray) -> np.ndarray:
     return x
 
 
+def rk4_step(rhs: Rhs, t: float, x: np.ndarray, h: float) -> np.ndarray:
+    """One classical RK4 step (inputs evaluated by rhs at every stage)."""
+    k1 = rhs(t, x)
+    k2 = rhs(t + h / 2, x + h / 2 * k1)
+    k3 = rhs(t + h / 2, x + h / 2 * k2)
+    k4 = rhs(t + h, x + h * k3)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def rk4(rhs: Rhs, x0: np.ndarray, t0: float, t_end: float, h: float, on_sample: Sample,
         sample_every: int = 1, step_hook: Callable[[float, np.ndarray], np.ndarray] | None = None
         ) -> np.ndarray:
@@ -39,11 +48,7 @@ def rk4(rhs: Rhs, x0: np.ndarray, t0: float, t_end: float, h: float, on_sample: 
         hk = min(h, t_end - t)
         if step_hook is not None:
             x = step_hook(t, x)
-        k1 = rhs(t, x)
-        k2 = rhs(t + hk / 2, x + hk / 2 * k1)
-        k3 = rhs(t + hk / 2, x + hk / 2 * k2)
-        k4 = rhs(t + hk, x + hk * k3)
-        x = normalize_quaternion(x + hk / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+        x = normalize_quaternion(rk4_step(rhs, t, x, hk))
         if not np.all(np.isfinite(x)):
             raise FloatingPointError(f"state became non-finite at t = {t + hk:.6g} s")
         if (k + 1) % sample_every == 0 or k == n - 1:

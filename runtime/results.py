@@ -18,15 +18,19 @@ class Results:
     vehicle: str
     state_names: tuple[str, ...]
     output_names: tuple[str, ...]
+    extra_names: tuple[str, ...] = ()  # runtime channels: tank masses, fills, flags, ...
     t: list[float] = field(default_factory=list)
     x: list[np.ndarray] = field(default_factory=list)
     y: list[np.ndarray] = field(default_factory=list)
+    e: list[np.ndarray] = field(default_factory=list)
     info: dict = field(default_factory=dict)
+    events: list[tuple[float, str, str]] = field(default_factory=list)  # (t, what, event)
 
-    def append(self, t: float, x: np.ndarray, y: np.ndarray) -> None:
+    def append(self, t: float, x: np.ndarray, y: np.ndarray, extra=()) -> None:
         self.t.append(float(t))
         self.x.append(np.array(x, dtype=float))
         self.y.append(np.array(y, dtype=float))
+        self.e.append(np.array(extra, dtype=float))
 
     @property
     def time(self) -> np.ndarray:
@@ -49,6 +53,10 @@ class Results:
         for i, n in enumerate(self.output_names):
             if n not in out:
                 out[n] = Y[:, i]
+        if self.extra_names:
+            E = np.vstack(self.e)
+            for i, n in enumerate(self.extra_names):
+                out[n] = E[:, i]
         return out
 
     def channel(self, name: str) -> np.ndarray:

@@ -17,10 +17,16 @@ Signal = Callable[[float], np.ndarray]
 
 _TOP = ("vehicle", "backend", "integrator", "duration", "start_time", "step", "sample_every",
         "rtol", "atol", "gravity_N", "force_S", "torque_S", "damping", "initial", "output",
-        "description")
+        "description", "suppression", "monitor", "phases", "propulsion", "gnc", "stop")
 _INITIAL = ("position", "quaternion", "velocity", "angular_rate_deg_s", "angles_deg",
             "rates_deg_s")
-_DAMPING = ("default", "modes")
+_DAMPING = ("default", "modes", "ratio")
+_SUPPRESSION = ("windows", "auto", "com_override")
+_WINDOW = ("tanks", "start", "stop", "phase", "restart")
+_AUTO = ("below", "above", "tanks")
+_MONITOR = ("angle_bound_deg", "low_accel")
+_PROPULSION = ("throttle", "tvc_deg", "thrusters")
+_GNC = ("python", "rate", "options")
 _OUTPUT = ("csv", "npz")
 
 
@@ -45,6 +51,22 @@ class Scenario:
     csv: Path | None = None
     npz: Path | None = None
     description: str = ""
+    # damping ratio law: None = the vehicle's ratios (or correlation); a number for every mode
+    ratio_default: float | None = None
+    ratio: dict[str, float] = field(default_factory=dict)
+    phases: dict[str, tuple[float, float]] = field(default_factory=dict)
+    windows: list = field(default_factory=list)  # slosh_laws.SuppressionWindow
+    auto: object | None = None  # slosh_laws.AutoSuppression
+    com_override: dict[str, float] = field(default_factory=dict)
+    angle_bound_deg: float = 15.0
+    low_accel: float = 0.05
+    throttle: dict[str, float] = field(default_factory=dict)  # constant engine commands
+    tvc: dict[str, tuple[float, float]] = field(default_factory=dict)  # rad
+    thrusters: dict[str, list[float]] = field(default_factory=dict)
+    gnc: Callable | None = None  # controller(t, sensors, options) -> commands, at gnc_rate
+    gnc_rate: float = 0.0  # Hz
+    gnc_options: dict = field(default_factory=dict)
+    stop: Callable | None = None  # stop(t, x, y) -> bool, checked every step
 
 
 def constant(v) -> Signal:
@@ -107,6 +129,19 @@ def load_scenario(path: str | Path) -> Scenario:
     damp = doc.mapping("damping", _DAMPING)
     if damp is not None:
         sc.damping_default = damp.number("default", 0.0, nonnegative=True)
+        ratio = damp.get("ratio")
+        if isinstance(ratio, dict):
+            rn = damp.mapping("ratio", ("default", "modes"))
+            if rn.get("default") is not None:
+                sc.ratio_default = rn.number("default", nonnegative=True)
+            if rn.get("modes") is not None:
+                raw = rn.get("modes")
+                if not isinstance(raw, dict):
+                    rn.fail("modes", raw, "a mapping of mode tag to damping ratio")
+                mm = Map(file, rn.field("modes"), raw, tuple(raw))
+                sc.ratio = {k: mm.number(k, nonnegative=True) for k in raw}
+        elif ratio is not None:
+            sc.ratio_default = damp.number("ratio", nonnegative=True)
         modes = damp.get("modes")
         if modes is not None:
             if not isinstance(modes, dict):
@@ -114,6 +149,8 @@ def load_scenario(path: str | Path) -> Scenario:
             mm = Map(file, damp.field("modes"), modes, tuple(modes))
             sc.damping = {k: mm.number(k, nonnegative=True) for k in modes}
 
+    _laws(doc, sc)
+    _propulsion(doc, sc, base)
     ini = doc.mapping("initial", _INITIAL)
     if ini is not None:
         sc.initial = _initial(ini)
@@ -123,6 +160,118 @@ def load_scenario(path: str | Path) -> Scenario:
             if out.get(key) is not None:
                 setattr(sc, key, (base / out.string(key)).resolve())
     return sc
+
+
+def _laws(doc: Map, sc: Scenario) -> None:
+    """phases, suppression (windows by time or phase, automatic with hysteresis, CoM override),
+    monitor settings."""
+    from runtime.slosh_laws import AutoSuppression, SuppressionWindow
+
+    ph = doc.get("phases")
+    if ph is not None:
+        if not isinstance(ph, dict):
+            doc.fail("phases", ph, "a mapping of phase name to [start, stop] in s")
+        pm = Map(doc.file, "phases", ph, tuple(ph))
+        for name in ph:
+            a, b = pm.numbers(name, 2)
+            if not b > a:
+                pm.fail(name, [a, b], "[start, stop] with stop > start")
+            sc.phases[name] = (a, b)
+    sup = doc.mapping("suppression", _SUPPRESSION)
+    if sup is not None:
+        for path, raw in sup.items("windows"):
+            w = Map(doc.file, path, raw, _WINDOW, ("tanks",))
+            tanks = w.get("tanks")
+            if tanks != "all" and (not isinstance(tanks, list)
+                                   or not all(isinstance(t, str) for t in tanks)):
+                w.fail("tanks", tanks, "a list of tank names, or 'all'")
+            if w.get("phase") is not None:
+                phase = w.string("phase")
+                if phase not in sc.phases:
+                    w.fail("phase", phase, "a phase defined under phases: "
+                           + (", ".join(sc.phases) or "(none defined)"))
+                start, stop = sc.phases[phase]
+                for key in ("start", "stop"):
+                    if w.get(key) is not None:
+                        w.fail(key, w.get(key), "either phase or start/stop")
+            else:
+                phase = ""
+                start = w.number("start")
+                stop = w.number("stop")
+                if not stop > start:
+                    w.fail("stop", stop, f"a time after start = {start}")
+            restart = {}
+            rs = w.get("restart")
+            if rs is not None:
+                if not isinstance(rs, dict):
+                    w.fail("restart", rs, "a mapping of mode tag to {angles_deg, rates_deg_s}")
+                rm = Map(doc.file, w.field("restart"), rs, tuple(rs))
+                for tag in rs:
+                    r = rm.mapping(tag, ("angles_deg", "rates_deg_s"))
+                    ay, az = r.numbers("angles_deg", 2, (0.0, 0.0))
+                    if abs(az) >= 90.0:
+                        r.fail("angles_deg", [ay, az], "|theta_z| < 90 deg (joint singularity)")
+                    ry, rz = r.numbers("rates_deg_s", 2, (0.0, 0.0))
+                    restart[tag] = tuple(math.radians(v) for v in (ay, az, ry, rz))
+            sc.windows.append(SuppressionWindow(
+                tuple(tanks) if tanks != "all" else ("*",), start, stop, restart, phase))
+        auto = sup.mapping("auto", _AUTO, ("below", "above"))
+        if auto is not None:
+            below = auto.number("below", nonnegative=True)
+            above = auto.number("above", nonnegative=True)
+            if not above > below:
+                auto.fail("above", above, f"a release threshold above below = {below} "
+                          "(hysteresis)")
+            tanks = auto.get("tanks")
+            if tanks is not None and (not isinstance(tanks, list)
+                                      or not all(isinstance(t, str) for t in tanks)):
+                auto.fail("tanks", tanks, "a list of tank names")
+            sc.auto = AutoSuppression(below, above, tuple(tanks) if tanks else None)
+        co = sup.get("com_override")
+        if co is not None:
+            if not isinstance(co, dict):
+                sup.fail("com_override", co, "a mapping of tank name to liquid CoM height [m]")
+            cm = Map(doc.file, sup.field("com_override"), co, tuple(co))
+            sc.com_override = {k: cm.number(k) for k in co}
+    mon = doc.mapping("monitor", _MONITOR)
+    if mon is not None:
+        sc.angle_bound_deg = mon.number("angle_bound_deg", 15.0, positive=True)
+        sc.low_accel = mon.number("low_accel", 0.05, nonnegative=True)
+
+
+def _propulsion(doc: Map, sc: Scenario, base: Path) -> None:
+    """Constant actuator commands, and the GNC callback that overrides them at its rate."""
+    pr = doc.mapping("propulsion", _PROPULSION)
+    if pr is not None:
+        for key, target in (("throttle", sc.throttle), ("thrusters", sc.thrusters),
+                            ("tvc_deg", sc.tvc)):
+            raw = pr.get(key)
+            if raw is None:
+                continue
+            if not isinstance(raw, dict):
+                pr.fail(key, raw, "a mapping of engine/cluster name to its command")
+            m = Map(doc.file, pr.field(key), raw, tuple(raw))
+            for name, value in raw.items():
+                if key == "throttle":
+                    target[name] = m.number(name, nonnegative=True)
+                elif key == "tvc_deg":
+                    target[name] = tuple(math.radians(v) for v in m.numbers(name, 2))
+                else:
+                    if not isinstance(value, list):
+                        m.fail(name, value, "a list of levels 0..1, one per thruster")
+                    target[name] = list(m.numbers(name, len(value), nonnegative=True))
+    g = doc.mapping("gnc", _GNC, ("python", "rate"))
+    if g is not None:
+        sc.gnc = _python_callable(g, "python", g.string("python"), base)
+        sc.gnc_rate = g.number("rate", positive=True)
+        opts = g.get("options")
+        if opts is not None and not isinstance(opts, dict):
+            g.fail("options", opts, "a mapping passed to the controller")
+        sc.gnc_options = dict(opts or {})
+    st = doc.get("stop")
+    if st is not None:
+        sm = doc.mapping("stop", ("python",), ("python",))
+        sc.stop = _python_callable(sm, "python", sm.string("python"), base)
 
 
 def _initial(ini: Map) -> dict[str, float]:
@@ -160,10 +309,26 @@ def _initial(ini: Map) -> dict[str, float]:
 def check_against_model(sc: Scenario, model) -> None:
     """Names in the scenario must exist in the model (mode tags, state names)."""
     tags = {n[len("theta_y_"):] for n in model.states if n.startswith("theta_y_")}
-    for tag in sc.damping:
-        if tag not in tags:
-            raise InputError(str(sc.source), f"damping.modes.{tag}", repr(tag),
-                             f"a mode tag of {model.name}: {', '.join(sorted(tags)) or 'none'}")
+    for field_name, names in (("damping.modes", sc.damping), ("damping.ratio.modes", sc.ratio)):
+        for tag in names:
+            if tag not in tags:
+                raise InputError(str(sc.source), f"{field_name}.{tag}", repr(tag),
+                                 f"a mode tag of {model.name}: "
+                                 f"{', '.join(sorted(tags)) or 'none'}")
+    tank_names = [t["name"] for t in model.tanks]
+    for i, w in enumerate(sc.windows):
+        for t in w.tanks:
+            if t != "*" and t not in tank_names:
+                raise InputError(str(sc.source), f"suppression.windows[{i}].tanks", repr(t),
+                                 f"a tank of {model.name}: {', '.join(tank_names)}")
+        for tag in w.restart:
+            if tag not in tags:
+                raise InputError(str(sc.source), f"suppression.windows[{i}].restart.{tag}",
+                                 repr(tag), f"a mode tag of {model.name}")
+    for t in list(sc.com_override) + list((sc.auto.tanks or ()) if sc.auto else ()):
+        if t not in tank_names:
+            raise InputError(str(sc.source), "suppression", repr(t),
+                             f"a tank of {model.name}: {', '.join(tank_names)}")
     for name in sc.initial:
         if name not in model.states:
             tag = name.split("_", 2)[-1]

@@ -1,15 +1,33 @@
-"""Run a scenario on a generated model: inputs, hinge laws, integration, recording."""
+"""Run a scenario on a generated model: the plant, with everything the paper keeps outside it.
+
+One step of length h (fixed-step RK4, or an adaptive DOP853 segment), in this order:
+1. discrete updates at the step start: GNC at its own rate (zero-order hold of its commands),
+   slosh laws (damping coefficients from the live axial specific force, suppression flags,
+   release with restart values), flame-out checks;
+2. continuous integration of the plant state together with the tank liquid masses; at every
+   stage the MCI block maps the masses to the slosh parameters and their rates, the engines map
+   commands to force and torque at F_S, and the laws give the hinge torques.
+A step is shortened so that a tank that runs dry does so exactly at a step end (masses never go
+negative, the consumed propellant equals the integral of the mass flow).
+"""
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
-from runtime import integrate
+from generator.spec import VehicleSpec
+from generator.vehicle import load_vehicle
+from runtime.integrate import rk4_step
 from runtime.model import Model, load_model
+from runtime.propellant import MCI
+from runtime.propulsion import Commands, Propulsion
 from runtime.results import Results
 from runtime.scenario import Scenario
+from runtime.slosh_laws import SloshLaws, mode_indices
 
 
 def initial_state(model: Model, sc: Scenario) -> np.ndarray:
@@ -22,52 +40,209 @@ def initial_state(model: Model, sc: Scenario) -> np.ndarray:
 
 
 def damping_vector(model: Model, sc: Scenario) -> np.ndarray:
-    """Hinge damping coefficient C_theta [N m s/rad] for each angle, in rate order."""
-    c = np.full(2 * model.n_modes, sc.damping_default)
-    _angles, rates = model.slice_modes()
-    for tag, value in sc.damping.items():
-        for axis in ("y", "z"):
-            c[model.index("x", f"dtheta_{axis}_{tag}") - rates.start] = value
-    return c
+    """Constant hinge damping coefficient C_theta [N m s/rad] per mode (scenario values)."""
+    modes = mode_indices(model)
+    return np.array([sc.damping.get(m.tag, sc.damping_default) for m in modes])
+
+
+@dataclass
+class View:
+    """What a GNC callback sees at its update: read-only copies, named access."""
+
+    t: float
+    x: np.ndarray
+    y: np.ndarray
+    masses: np.ndarray
+    model: Model
+    spec: VehicleSpec
+
+    def state(self, name: str) -> float:
+        return float(self.x[self.model.index("x", name)])
+
+    def output(self, name: str) -> float:
+        return float(self.y[self.model.index("y", name)])
+
+
+class Simulation:
+    """The assembled plant + runtime for one scenario (reusable by campaigns)."""
+
+    def __init__(self, sc: Scenario, model: Model | None = None, spec: VehicleSpec | None = None):
+        self.sc = sc
+        self.model = model or load_model(sc.vehicle, backend=sc.backend)
+        self.spec = spec or load_vehicle(sc.vehicle)
+        m = self.model
+        self.modes = mode_indices(m)
+        self.mci = MCI(self.spec, m)
+        self.prop = Propulsion(self.spec.propulsion, [t.name for t in self.spec.tanks])
+        tank_of_mode = [self.spec.tanks[[t.name for t in self.spec.tanks].index(md.tank)]
+                        for md in self.modes]
+        self._gamma_fixed = np.array([
+            self._fixed_gamma(md.tag, tank, md.tag.rsplit("_", 1)[1])
+            for md, tank in zip(self.modes, tank_of_mode, strict=True)
+        ], dtype=object)
+        self.laws = SloshLaws(
+            modes=self.modes,
+            tank_accel_index={t["name"]: m.index("y", f"a_axial_{t['name']}") for t in m.tanks
+                              if t["n_modes"] > 0},
+            gamma=np.zeros(len(self.modes)),
+            c_fixed=damping_vector(m, sc),
+            step=sc.step,
+            windows=sc.windows,
+            auto=sc.auto,
+            com_override=sc.com_override,
+            angle_bound_deg=sc.angle_bound_deg,
+            a_low=sc.low_accel,
+        )
+        self.laws.bind_params(m)
+        self.commands = Commands(dict(sc.throttle), dict(sc.tvc),
+                                 {k: list(v) for k, v in sc.thrusters.items()})
+        self.extra_force = np.zeros(3)
+        self.extra_torque = np.zeros(3)
+        self.controller = (sc.gnc(m, self.spec, sc.gnc_options) if sc.gnc is not None else None)
+
+    def _fixed_gamma(self, tag: str, tank, number: str):
+        """Damping ratio of a mode: scenario, then vehicle file; None = correlation/zero."""
+        if tag in self.sc.ratio:
+            return self.sc.ratio[tag]
+        if self.sc.ratio_default is not None:
+            return self.sc.ratio_default
+        if tank.damping_ratio is not None:
+            return tank.damping_ratio[int(number) - 1]
+        return None
+
+    def gammas(self, a_x: dict[str, float], masses: np.ndarray) -> np.ndarray:
+        out = np.zeros(len(self.modes))
+        for j, md in enumerate(self.modes):
+            g = self._gamma_fixed[j]
+            out[j] = g if g is not None else self.mci.correlation_damping(md.tank, a_x.get(
+                md.tank, 0.0), masses)
+        return out
+
+    # --- the right-hand side ---------------------------------------------------------------
+    def inputs(self, t: float, x: np.ndarray, masses: np.ndarray, mdot: np.ndarray):
+        sc, m = self.sc, self.model
+        p = self.laws.adjust_params(self.mci.params(masses, mdot))
+        u = np.zeros(m.nu)
+        F, T = self.prop.force_torque(self.commands)
+        u[0:3] = F + sc.force_S(t) + self.extra_force
+        u[3:6] = T + sc.torque_S(t) + self.extra_torque
+        u[6:9] = sc.gravity_N(t)
+        self.laws.torques(x, u)
+        return u, p
+
+    def rhs(self, t: float, z: np.ndarray) -> np.ndarray:
+        nx = self.model.nx
+        x, masses = z[:nx], np.maximum(z[nx:], 0.0)
+        mdot = self.prop.mass_flow(self.commands, masses)
+        u, p = self.inputs(t, x, masses, mdot)
+        return np.concatenate([self.model.xdot(x, u, p), mdot])
+
+    # --- the loop --------------------------------------------------------------------------
+    def run(self, progress=None) -> Results:
+        sc, m = self.sc, self.model
+        x = initial_state(m, sc)
+        masses = self.mci.initial_masses()
+        tank_names = [t.name for t in self.spec.tanks]
+        extra_names = ([f"m_liq_{n}" for n in tank_names] + [f"fill_{n}" for n in tank_names]
+                       + [f"suppressed_{n}" for n in self.laws.suppressed]
+                       + [f"omega_slosh_{md.tag}" for md in self.modes]
+                       + [f"c_theta_{md.tag}" for md in self.modes]
+                       + ["thrust_total"])
+        res = Results(m.name, m.states, m.outputs, extra_names=tuple(extra_names))
+        say = progress or (lambda frac: None)
+        t, t_end, h = sc.t0, sc.t0 + sc.duration, sc.step
+        next_gnc = t
+        k = 0
+        wall = time.perf_counter()
+        y = self._outputs(t, x, masses)
+        self._record(res, t, x, y, masses)
+        stopped = ""
+        while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+            # 1. discrete updates
+            if self.controller is not None and t >= next_gnc - 1e-9 / sc.gnc_rate:
+                self._gnc_update(t, x, y, masses)
+                next_gnc += 1.0 / sc.gnc_rate
+            for name in self.prop.check_flameout(t, masses):
+                res.events.append((t, name, "flame-out"))
+            a_x = {n: max(float(y[i]), 0.0) for n, i in self.laws.tank_accel_index.items()}
+            self.laws.gamma = self.gammas(a_x, masses)
+            x = self.laws.update(t, x, self.mci.params(masses, np.zeros_like(masses)), y)
+            # 2. continuous step, shortened to land on a tank running dry
+            hk = min(h, t_end - t)
+            mdot = self.prop.mass_flow(self.commands, masses)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_dry = np.where(mdot < 0, masses / -mdot, np.inf)
+            hk = max(min(hk, float(np.min(t_dry, initial=np.inf))), 1e-12)
+            z = np.concatenate([x, masses])
+            if sc.integrator == "rk4":
+                z = rk4_step(self.rhs, t, z, hk)
+            else:
+                sol = solve_ivp(self.rhs, (t, t + hk), z, method="DOP853", rtol=sc.rtol,
+                                atol=sc.atol)
+                if not sol.success:
+                    raise FloatingPointError(f"adaptive integration failed at t = {t:.6g} s: "
+                                             f"{sol.message}")
+                z = sol.y[:, -1]
+            t += hk
+            x, masses = z[: m.nx], z[m.nx:]
+            masses[np.abs(masses) < 1e-9 * max(1.0, float(np.max(masses, initial=1.0)))] = 0.0
+            masses = np.maximum(masses, 0.0)
+            x[3:7] /= np.linalg.norm(x[3:7])
+            if not np.all(np.isfinite(x)):
+                raise FloatingPointError(f"state became non-finite at t = {t:.6g} s")
+            y = self._outputs(t, x, masses)
+            k += 1
+            if k % sc.sample_every == 0 or t >= t_end - 1e-12:
+                self._record(res, t, x, y, masses)
+                say((t - sc.t0) / sc.duration)
+            if sc.stop is not None and sc.stop(t, x, y, m):
+                stopped = f"stop condition at t = {t:.6g} s"
+                if res.t[-1] != t:
+                    self._record(res, t, x, y, masses)
+                break
+        res.events += [(t_, tank, what) for t_, tank, what in self.laws.events]
+        res.events.sort(key=lambda e: e[0])
+        res.info = {
+            "wall_seconds": time.perf_counter() - wall,
+            "backend": m.backend,
+            "integrator": sc.integrator,
+            "step": sc.step,
+            "duration": (t - sc.t0),
+            "stopped": stopped,
+            "monitor": self.laws.monitor.summary(),
+            "warnings": self.laws.monitor.warnings(),
+            "flameout": dict(self.prop.flameout),
+            "propellant_used": (self.mci.initial_masses() - masses).tolist(),
+        }
+        return res
+
+    def _outputs(self, t, x, masses):
+        mdot = self.prop.mass_flow(self.commands, masses)
+        u, p = self.inputs(t, x, masses, mdot)
+        self._last_u, self._last_p = u, p
+        return self.model.outputs_at(x, u, p)
+
+    def _record(self, res: Results, t, x, y, masses) -> None:
+        caps = self.mci.capacities()
+        fills = np.divide(masses, caps, out=np.zeros_like(masses), where=caps > 0)
+        a_x = {n: max(float(y[i]), 0.0) for n, i in self.laws.tank_accel_index.items()}
+        p = self._last_p
+        omega = [np.sqrt(a_x.get(md.tank, 0.0) / p[md.i_l]) for md in self.modes]
+        F, _T = self.prop.force_torque(self.commands)
+        extra = np.concatenate([
+            masses, fills, [float(v) for v in self.laws.suppressed.values()], omega,
+            self.laws.c_theta + self.laws.c_sup, [np.linalg.norm(F)],
+        ])
+        res.append(t, x, y, extra)
+
+    def _gnc_update(self, t, x, y, masses) -> None:
+        view = View(t, x.copy(), y.copy(), masses.copy(), self.model, self.spec)
+        cmd = self.controller(t, view) or {}
+        for key in ("throttle", "tvc", "thrusters"):
+            getattr(self.commands, key).update(cmd.get(key, {}))
+        self.extra_force = np.asarray(cmd.get("force_S", self.extra_force), dtype=float)
+        self.extra_torque = np.asarray(cmd.get("torque_S", self.extra_torque), dtype=float)
 
 
 def run(sc: Scenario, model: Model | None = None, progress=None) -> Results:
-    model = model or load_model(sc.vehicle, backend=sc.backend)
-    p = model.nominal_params()
-    x0 = initial_state(model, sc)
-    c_theta = damping_vector(model, sc)
-    _angles, rates = model.slice_modes()
-    u = np.zeros(model.nu)
-
-    def inputs(t: float, x: np.ndarray) -> np.ndarray:
-        u[0:3] = sc.force_S(t)
-        u[3:6] = sc.torque_S(t)
-        u[6:9] = sc.gravity_N(t)
-        u[9:] = -c_theta * x[rates]
-        return u
-
-    def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        return model.xdot(x, inputs(t, x), p)
-
-    res = Results(model.name, model.states, model.outputs)
-    say = progress or (lambda frac: None)
-
-    def on_sample(t: float, x: np.ndarray) -> None:
-        res.append(t, x, model.outputs_at(x, inputs(t, x), p))
-        say((t - sc.t0) / sc.duration if sc.duration > 0 else 1.0)
-
-    wall = time.perf_counter()
-    t_end = sc.t0 + sc.duration
-    if sc.integrator == "rk4":
-        integrate.rk4(rhs, x0, sc.t0, t_end, sc.step, on_sample, sample_every=sc.sample_every)
-    else:
-        integrate.adaptive(rhs, x0, sc.t0, t_end, sc.step * sc.sample_every, on_sample,
-                           rtol=sc.rtol, atol=sc.atol)
-    res.info = {
-        "wall_seconds": time.perf_counter() - wall,
-        "backend": model.backend,
-        "integrator": sc.integrator,
-        "step": sc.step,
-        "duration": sc.duration,
-    }
-    return res
+    return Simulation(sc, model).run(progress)

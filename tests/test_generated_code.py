@@ -28,8 +28,8 @@ def test_regeneration_is_byte_identical(tmp_path, name):
     build(ROOT / "vehicles" / f"{name}.yaml", tmp_path, force=True)
     committed = ROOT / "generated" / name
     fresh = tmp_path / name
-    names = sorted(p.name for p in committed.iterdir())
-    assert names == sorted(p.name for p in fresh.iterdir())
+    names = json.loads((committed / "manifest.json").read_text())["files"]
+    assert sorted(names) == sorted(p.name for p in fresh.iterdir())
     for fname in names:
         assert (committed / fname).read_bytes() == (fresh / fname).read_bytes(), fname
 

@@ -255,8 +255,11 @@ def test_cli_end_to_end(tmp_path, model_of):
         np.testing.assert_array_equal(body[:, i], npz[name], err_msg=name)
 
     model = model_of("one_tank", "c")
-    assert header == ["time", *model.states,
-                      *[n for n in model.outputs if n not in model.states]]
+    plant = ["time", *model.states, *[n for n in model.outputs if n not in model.states]]
+    assert header[: len(plant)] == plant
+    # then the runtime's own channels: tank loads, fills, suppression flags, slosh laws
+    assert {"m_liq_fuel", "fill_fuel", "suppressed_fuel", "omega_slosh_fuel_1",
+            "c_theta_fuel_1", "thrust_total"} == set(header[len(plant):])
     for name in ("time", "r_SN_N_x", "q_SN_0", "omega_SN_S_x", "theta_y_fuel_1",
                  "dtheta_y_fuel_1", "r_bob_S_fuel_1_x", "v_bob_S_fuel_1_x", "m_total",
                  "com_S_x", "KE", "p_N_x", "H_N_x"):

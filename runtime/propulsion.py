@@ -1,0 +1,120 @@
+"""Engines and thruster clusters: commands -> force and torque on F_S, mass flow per tank.
+
+Mass flow of a unit is thrust / (isp * g0) (thrust at the commanded throttle). A bipropellant
+propulsor splits it by the mixture ratio MR (O/F by mass): oxidizer MR/(1+MR), fuel 1/(1+MR).
+Each propellant is shared equally by its parallel branches that still hold liquid; within a
+branch the tanks are in series and drain first to last (upper before bottom, as ALINA's
+pairs). A propulsor whose propellant is exhausted flames out: its thrust is zero from then on
+and the time is reported. Nothing here ever makes a mass negative.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from generator.spec import PropulsorSpec
+
+G0 = 9.80665  # m/s^2, standard gravity in the Isp definition
+EMPTY = 1e-9  # kg: below this a tank counts as empty
+
+
+def rotate_direction(d0: np.ndarray, tvc: tuple[float, float]) -> np.ndarray:
+    """Nominal thrust direction turned by the TVC angles: first about F_S y, then F_S z."""
+    ay, az = tvc
+    cy, sy, cz, sz = math.cos(ay), math.sin(ay), math.cos(az), math.sin(az)
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return Rz @ Ry @ d0
+
+
+@dataclass
+class Commands:
+    """Actuator commands held by the GNC between its updates.
+
+    throttle: per engine, 0..1 (clipped to the engine's throttle range when > 0);
+    tvc: per engine, (angle about y, angle about z) in rad (clipped to the gimbal limit);
+    thrusters: per cluster, one level 0..1 per unit (on-time fraction for pulsed thrusters).
+    """
+
+    throttle: dict[str, float] = field(default_factory=dict)
+    tvc: dict[str, tuple[float, float]] = field(default_factory=dict)
+    thrusters: dict[str, list[float]] = field(default_factory=dict)
+
+
+class Propulsion:
+    def __init__(self, propulsors: tuple[PropulsorSpec, ...], tank_names: list[str]):
+        self.specs = propulsors
+        self.tank_index = {n: i for i, n in enumerate(tank_names)}
+        self.flameout: dict[str, float] = {}  # propulsor -> time of flame-out
+
+    def levels(self, cmd: Commands, spec: PropulsorSpec) -> np.ndarray:
+        """Throttle level of every unit of `spec` (0 when off or flamed out)."""
+        if spec.name in self.flameout:
+            return np.zeros(len(spec.units))
+        lo, hi = spec.throttle_range
+        if spec.kind == "engine":
+            t = float(cmd.throttle.get(spec.name, 0.0))
+            return np.array([0.0 if t <= 0.0 else min(max(t, lo), hi)])
+        raw = cmd.thrusters.get(spec.name, [0.0] * len(spec.units))
+        return np.array([0.0 if v <= 0.0 else min(max(float(v), lo), hi) for v in raw])
+
+    def force_torque(self, cmd: Commands) -> tuple[np.ndarray, np.ndarray]:
+        """Total force on the structure and torque about the F_S origin, F_S components."""
+        F, T = np.zeros(3), np.zeros(3)
+        for spec in self.specs:
+            lv = self.levels(cmd, spec)
+            for level, unit in zip(lv, spec.units, strict=True):
+                if level <= 0.0:
+                    continue
+                d = np.asarray(unit.direction)
+                if spec.kind == "engine" and spec.gimbal_max > 0.0:
+                    ay, az = cmd.tvc.get(spec.name, (0.0, 0.0))
+                    lim = spec.gimbal_max
+                    d = rotate_direction(d, (min(max(ay, -lim), lim), min(max(az, -lim), lim)))
+                f = level * spec.thrust * d
+                F += f
+                T += np.cross(np.asarray(unit.position), f)
+        return F, T
+
+    def mass_flow(self, cmd: Commands, masses: np.ndarray) -> np.ndarray:
+        """d(liquid mass)/dt of every tank [kg/s] (<= 0) for the current commands and loads."""
+        mdot = np.zeros(len(masses))
+        for spec in self.specs:
+            total = float(np.sum(self.levels(cmd, spec))) * spec.thrust / (spec.isp * G0)
+            if total <= 0.0:
+                continue
+            for prop, branches in spec.feeds:
+                if prop == "propellant":
+                    share = total
+                elif prop == "oxidizer":
+                    share = total * spec.mixture_ratio / (1.0 + spec.mixture_ratio)
+                else:
+                    share = total / (1.0 + spec.mixture_ratio)
+                active = [self._draining_tank(b, masses) for b in branches]
+                active = [i for i in active if i is not None]
+                for i in active:
+                    mdot[i] -= share / len(active)
+        return mdot
+
+    def _draining_tank(self, branch: tuple[str, ...], masses: np.ndarray) -> int | None:
+        for name in branch:
+            i = self.tank_index[name]
+            if masses[i] > EMPTY:
+                return i
+        return None
+
+    def check_flameout(self, t: float, masses: np.ndarray) -> list[str]:
+        """Propulsors whose propellant ran out at this step (flame-out, reported once)."""
+        out = []
+        for spec in self.specs:
+            if spec.name in self.flameout:
+                continue
+            for _prop, branches in spec.feeds:
+                if all(self._draining_tank(b, masses) is None for b in branches):
+                    self.flameout[spec.name] = t
+                    out.append(spec.name)
+                    break
+        return out
