@@ -8,7 +8,9 @@ step for constant commands, so d2m/dt2 = 0):
     dq/dt = q'(m) mdot,     d2q/dt2 = q''(m) mdot^2.
 
 Tanks with constant values keep the vehicle file's numbers. Equations (1) and (2) hold at every
-evaluation (the table enforces them).
+evaluation (the table enforces them), except that an empty tank keeps vanishing pendula of
+MODE_MASS_FLOOR x capacity each so that the mass matrix stays regular (the runtime suppresses
+the pendula of an empty tank).
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ import numpy as np
 from generator import propellant as gp
 from generator.spec import VehicleSpec
 from generator.tank_physics import damping_ratio_cylinder, damping_ratio_sphere
+
+MODE_MASS_FLOOR = 1e-9  # fraction of the tank capacity
 
 
 class MCI:
@@ -44,6 +48,7 @@ class MCI:
                              (model.index("p", f"dh_{tag}"), model.index("p", f"ddh_{tag}"))]
             self.index.append((value_idx, rate_idx, model.index("p", f"I0_zz_{n}")))
         self._caps = np.array([gp.capacity(t) for t in spec.tanks])
+        self.names = [t.name for t in spec.tanks]
 
     def initial_masses(self) -> np.ndarray:
         return np.array([gp.liquid_mass(t) for t in self.spec.tanks])
@@ -56,6 +61,10 @@ class MCI:
         for k, table in self.tables.items():
             values, d1, d2 = table.evaluate(float(masses[k]))
             value_idx, rate_idx, i_zz = self.index[k]
+            floor = MODE_MASS_FLOOR * self._caps[k]
+            for i in range(3, len(values), 3):
+                if values[i] < floor:
+                    values[i], d1[i], d2[i] = floor, 0.0, 0.0
             p[value_idx] = values
             p[i_zz] = values[2]  # axisymmetric: pitch and yaw inertia equal, roll zero
             md = float(mdot[k])
@@ -64,6 +73,11 @@ class MCI:
                     p[ri[0]] = d1[j] * md
                     p[ri[1]] = d2[j] * md * md
         return p
+
+    def empty_tanks(self, masses: np.ndarray) -> set[str]:
+        """Draining tanks that hold (almost) nothing."""
+        return {self.names[k] for k in self.tables
+                if masses[k] <= MODE_MASS_FLOOR * 10 * self._caps[k]}
 
     def correlation_damping(self, tank_name: str, a: float, masses: np.ndarray) -> float:
         """Smooth-wall damping ratio of mode 1 from the geometry (reference §3), used for every

@@ -131,9 +131,11 @@ class Simulation:
         return u, p
 
     def rhs(self, t: float, z: np.ndarray) -> np.ndarray:
+        """Plant and tank masses. The mass flows are those fixed at the step start: commands
+        are held over a step and the step ends where a tank runs dry, so they are exact."""
         nx = self.model.nx
         x, masses = z[:nx], np.maximum(z[nx:], 0.0)
-        mdot = self.prop.mass_flow(self.commands, masses)
+        mdot = self._mdot
         u, p = self.inputs(t, x, masses, mdot)
         return np.concatenate([self.model.xdot(x, u, p), mdot])
 
@@ -166,10 +168,11 @@ class Simulation:
                 res.events.append((t, name, "flame-out"))
             a_x = {n: max(float(y[i]), 0.0) for n, i in self.laws.tank_accel_index.items()}
             self.laws.gamma = self.gammas(a_x, masses)
-            x = self.laws.update(t, x, self.mci.params(masses, np.zeros_like(masses)), y)
+            x = self.laws.update(t, x, self.mci.params(masses, np.zeros_like(masses)), y,
+                                 self.mci.empty_tanks(masses))
             # 2. continuous step, shortened to land on a tank running dry
             hk = min(h, t_end - t)
-            mdot = self.prop.mass_flow(self.commands, masses)
+            mdot = self._mdot = self.prop.mass_flow(self.commands, masses)
             with np.errstate(divide="ignore", invalid="ignore"):
                 t_dry = np.where(mdot < 0, masses / -mdot, np.inf)
             hk = max(min(hk, float(np.min(t_dry, initial=np.inf))), 1e-12)

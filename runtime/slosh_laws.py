@@ -114,13 +114,14 @@ class SloshLaws:
         self.monitor = Monitor([m.tag for m in self.modes], self.angle_bound_deg)
 
     # --- the per-step update -----------------------------------------------------------------
-    def update(self, t: float, x: np.ndarray, p: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def update(self, t: float, x: np.ndarray, p: np.ndarray, y: np.ndarray,
+               empty: set[str] = frozenset()) -> np.ndarray:
         """Start of a step: new coefficients and suppression flags from the state there.
 
         Returns the state, with restart values applied to tanks released at this step.
         """
         a_x = {k: max(float(y[i]), 0.0) for k, i in self.tank_accel_index.items()}
-        x = self._suppression(t, x, a_x)
+        x = self._suppression(t, x, a_x, empty)
         self.monitor.record_step(t, self.step, x, self.modes, self.suppressed, a_x, self.a_low)
         omega_s = SUPPRESS_OMEGA_H / self.step
         for j, m in enumerate(self.modes):
@@ -174,12 +175,14 @@ class SloshLaws:
             for t in model.tanks
         }
 
-    def _suppression(self, t: float, x: np.ndarray, a_x: dict[str, float]) -> np.ndarray:
-        """New suppression flags; a tank released now restarts from neutral or from the
-        restart values of the window that just ended."""
+    def _suppression(self, t: float, x: np.ndarray, a_x: dict[str, float], empty: set[str]
+                     ) -> np.ndarray:
+        """New suppression flags (schedule, automatic, empty tanks); a tank released now
+        restarts from neutral or from the restart values of the window that just ended."""
         x = x.copy()
         for tank, was in self.suppressed.items():
-            on = any(_covers(w, tank) and w.start <= t < w.stop for w in self.windows)
+            on = tank in empty
+            on = on or any(_covers(w, tank) and w.start <= t < w.stop for w in self.windows)
             if self.auto is not None and (self.auto.tanks is None or tank in self.auto.tanks):
                 threshold = self.auto.above if was else self.auto.below
                 on = on or a_x.get(tank, 0.0) < threshold

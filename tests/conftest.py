@@ -60,3 +60,30 @@ def random_point(model, rng: np.random.Generator, rates: bool = True):
             if n.startswith(("dr_", "ddr_", "dh0_", "ddh0_", "dl_", "ddl_", "dh_", "ddh_")):
                 p[i] = rng.normal() * 0.05
     return x, u, p
+
+
+@pytest.fixture(scope="session")
+def make_sim(tmp_path_factory):
+    """make_sim(doc, **scenario fields) -> runtime Simulation of a vehicle given as a dict."""
+    from runtime.scenario import Scenario
+    from runtime.simulate import Simulation
+
+    root = tmp_path_factory.mktemp("sims")
+    built: dict = {}
+
+    def make(doc: dict, backend: str = "c", **fields):
+        path = root / f"{doc['name']}.yaml"
+        text = yaml.safe_dump(doc)
+        if built.get(doc["name"]) != text:
+            path.write_text(text)
+            build(path, root / "generated")
+            built[doc["name"]] = text
+        model = load_model(root / "generated" / doc["name"], backend=backend)
+        sc = Scenario(source=root / "scenario.yaml", vehicle=path, backend=backend)
+        for key, value in fields.items():
+            if not hasattr(sc, key):
+                raise AttributeError(key)
+            setattr(sc, key, value)
+        return Simulation(sc, model)
+
+    return make
