@@ -25,9 +25,9 @@ MODE_MASS_FLOOR = 1e-9  # fraction of the tank capacity
 
 
 class MCI:
-    def __init__(self, spec: VehicleSpec, model):
+    def __init__(self, spec: VehicleSpec, model, p_nominal: np.ndarray | None = None):
         self.spec = spec
-        self.p_nominal = model.nominal_params()
+        self.p_nominal = model.nominal_params() if p_nominal is None else p_nominal
         self.tables = {}
         self.index = []  # per tank: (draining, p indices in table order, rate indices)
         for k, tank in enumerate(spec.tanks):

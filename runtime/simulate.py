@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from generator.layout import build_layout, nominal_parameters
+from generator.layout import initial_state as layout_initial_state
 from generator.spec import VehicleSpec
 from generator.vehicle import load_vehicle
 from runtime.integrate import rk4_step
@@ -30,9 +32,9 @@ from runtime.scenario import Scenario
 from runtime.slosh_laws import SloshLaws, mode_indices
 
 
-def initial_state(model: Model, sc: Scenario) -> np.ndarray:
-    """The vehicle file's initial state with the scenario's overrides applied."""
-    x = model.initial_state()
+def initial_state(model: Model, sc: Scenario, spec: VehicleSpec | None = None) -> np.ndarray:
+    """The vehicle's initial state with the scenario's overrides applied."""
+    x = np.array(layout_initial_state(spec)) if spec is not None else model.initial_state()
     for name, value in sc.initial.items():
         x[model.index("x", name)] = value
     x[3:7] /= np.linalg.norm(x[3:7])
@@ -71,8 +73,14 @@ class Simulation:
         self.model = model or load_model(sc.vehicle, backend=sc.backend)
         self.spec = spec or load_vehicle(sc.vehicle)
         m = self.model
+        # The spec may differ from the one the model was built from in values only (a
+        # dispersed campaign run): same layout, its own nominal parameters and initial state.
+        lay = build_layout(self.spec)
+        if lay.states != m.states or lay.params != m.params:
+            raise ValueError(f"vehicle {self.spec.name}: its structure differs from the "
+                             f"generated model {m.name} (regenerate it)")
         self.modes = mode_indices(m)
-        self.mci = MCI(self.spec, m)
+        self.mci = MCI(self.spec, m, np.array(nominal_parameters(self.spec)))
         self.prop = Propulsion(self.spec.propulsion, [t.name for t in self.spec.tanks])
         tank_of_mode = [self.spec.tanks[[t.name for t in self.spec.tanks].index(md.tank)]
                         for md in self.modes]
@@ -142,7 +150,7 @@ class Simulation:
     # --- the loop --------------------------------------------------------------------------
     def run(self, progress=None) -> Results:
         sc, m = self.sc, self.model
-        x = initial_state(m, sc)
+        x = initial_state(m, sc, self.spec)
         masses = self.mci.initial_masses()
         tank_names = [t.name for t in self.spec.tanks]
         extra_names = ([f"m_liq_{n}" for n in tank_names] + [f"fill_{n}" for n in tank_names]

@@ -14,9 +14,11 @@ Suppression (paper §3.1.2): while a tank is suppressed its pendula are driven t
 hinge spring-damper tau = -k theta - c dtheta, critically damped, with
     omega_s = SUPPRESS_OMEGA_H / h   (h = integration step),  k = J omega_s^2, c = 2 J omega_s,
 J = m l^2. omega_s h = 0.5 keeps classical RK4 well inside its stability region (the stiff
-mode's step factor stays in (0, 1)), and critically damped the angle falls from 15 deg to
-0.01 deg within 9.6/omega_s = 19.2 steps (0.19 s at h = 0.01 s). A spring-damper is passive:
-it can only remove energy from the system (its stored energy counted).
+mode's step factor stays in (0, 1)), and critically damped the angle falls from 15 deg (at
+rest, heavy hub) to 0.01 deg within 9.6/omega_s = 19.2 steps. SETTLE_STEPS = 30 steps (0.3 s at
+h = 0.01 s) is the documented bound, with margin for hub coupling and initial rates. A
+spring-damper is passive: it can only remove energy from the system (its stored energy
+counted).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 SUPPRESS_OMEGA_H = 0.5
+SETTLE_STEPS = 30  # documented: suppressed angles below 0.01 deg within this many steps
 DEFAULT_ANGLE_BOUND_DEG = 15.0
 
 
