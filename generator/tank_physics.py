@@ -54,6 +54,9 @@ How the parameters are obtained
   lumped into m0, at most 6e-4 m R^2 for N = 1 and 3e-5 m R^2 for N = 3 over 0.03-99 % fill,
   which is dropped); with N = 0 the rule (rigid-lid inertia about the CoM, up to 0.11 m R^2).
   Capsule: the rule throughout (continuous across the dome junctions).
+  One solve takes ~10 ms (K = 40) to ~30 ms (K = 56); BLAS is switched to one thread for the
+  calling thread meanwhile (OpenBLAS thread-local setting), which keeps it fast on a busy
+  machine.
 
 Convergence of the Ritz solver (sphere of radius 1; columns omega_1^2 R/a, m_1/m, omega_2^2 R/a,
 m_2/m, omega_3^2 R/a, m_3/m against the number K of solid harmonics; default K = 40, and 56
@@ -102,8 +105,11 @@ Damping (ref. Sec. 3): :func:`damping_ratio_cylinder`, :func:`damping_ratio_sphe
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import math
-from collections.abc import Mapping, Sequence
+import os
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -137,6 +143,41 @@ _M0_FLOOR = 1e-9  # ParameterTable: m0 is never allowed below this fraction of m
 
 # =============================================================================================
 # Small helpers
+
+
+@lru_cache(maxsize=1)
+def _blas_thread_setters() -> tuple:
+    """OpenBLAS 'openblas_set_num_threads_local' of the libraries already loaded (numpy's and
+    scipy's); empty where unavailable (other BLAS, other OS)."""
+    setters = []
+    try:
+        with open("/proc/self/maps", encoding="utf-8") as maps:
+            paths = {line.split()[-1] for line in maps if "openblas" in line.lower()}
+        for path in sorted(p for p in paths if ".so" in os.path.basename(p)):
+            lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+            setter = lib.openblas_set_num_threads_local
+            setter.restype = ctypes.c_int
+            setter.argtypes = [ctypes.c_int]
+            setters.append(setter)
+    except (OSError, AttributeError, ValueError):
+        return ()
+    return tuple(setters)
+
+
+@contextlib.contextmanager
+def _serial_blas() -> Iterator[None]:
+    """Run the calling thread's BLAS/LAPACK single-threaded (thread-local setting, restored).
+
+    The Ritz matrices are small (~1e4 x 50): on a busy 2-core machine OpenBLAS threads make
+    them 10x slower and erratic; serial they take ~10-30 ms. No-op where not supported.
+    """
+    setters = _blas_thread_setters()
+    previous = [setter(1) for setter in setters]
+    try:
+        yield
+    finally:
+        for setter, value in zip(setters, previous, strict=True):
+            setter(value)
 
 
 def _positive(label: str, value: float) -> float:
@@ -181,7 +222,11 @@ def _cap_first_moment(radius: float, d: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Cylinder:
-    """Upright circular cylinder with flat bottom and top: radius R, inner height H [m]."""
+    """Upright circular cylinder with flat bottom and top: radius R, inner height H [m].
+
+    The closed forms assume a free surface at every depth up to H included (at h = H they give
+    the brim-full values; a closed tank that is completely full has no slosh at all).
+    """
 
     radius: float
     height: float
@@ -537,13 +582,18 @@ def _default_basis(layout: _Layout, h: float, radius: float) -> int:
 
 def _ritz_modes(geometry: Geometry, h: float, n_basis: int | None) -> _Modes:
     """Rayleigh-Ritz lateral sloshing modes of the liquid of depth h (see module docstring)."""
+    with _serial_blas():
+        return _ritz_solve(geometry, h, n_basis)
+
+
+def _ritz_solve(geometry: Geometry, h: float, n_basis: int | None) -> _Modes:
     radius = geometry.radius
     layout = geometry._ritz_layout(h)
     k_max = n_basis if n_basis is not None else _default_basis(layout, h, radius)
     if k_max < 4 or k_max > 120:
         raise ValueError(f"n_basis must be in 4..120, got {k_max}")
     hs = h / radius  # everything below in units of R
-    nq = k_max + 8
+    nq = k_max + 3  # Gauss points per direction: exact for the degree-2K integrands
     x, w = leggauss(nq)
     xw, ww = leggauss(k_max + 16)
 
@@ -680,7 +730,7 @@ def emm_parameters(
     """EMM parameters of `geometry` holding `liquid_mass` [kg] of liquid of `density` [kg/m3].
 
     n_modes: 0..3 pendulums kept; m0, h0 from eqs. (1), (2) (ref. Sec. 1.3), I0 by the Sec. 4
-    rule (sphere: 0). method: 'auto' (closed form for a Cylinder, Ritz otherwise),
+    rule (sphere with n_modes >= 1: 0). method: 'auto' (closed form for a Cylinder, Ritz otherwise),
     'closed_form' (Cylinder only) or 'ritz'; n_basis: number of solid harmonics for the Ritz
     solver (default chosen from the geometry, see the module docstring).
 
@@ -762,7 +812,7 @@ def emm_parameters(
         com_height=h_liq,
         m0=m0,
         h0=h0,
-        I0=max(i0, 0.0),
+        I0=float(max(i0, 0.0)),
         masses=tuple(float(v) for v in masses),
         lengths=tuple(float(v) for v in lengths),
         hinge_heights=tuple(float(v) for v in hinges),
@@ -1048,17 +1098,20 @@ class ParameterTable:
         for i in range(x.size):
             if i > 0 and not x[i] > x[i - 1]:
                 raise ValueError(
-                    f"column {against!r}, row {i}: got {x[i]!r}: expected strictly increasing "
-                    f"values (previous row {x[i - 1]!r})"
+                    f"column {against!r}, row {i}: got {float(x[i])!r}: expected strictly "
+                    f"increasing values (previous row {float(x[i - 1])!r})"
                 )
             if against == "fill" and not 0.0 < x[i] <= 1.0:
-                raise ValueError(f"column 'fill', row {i}: got {x[i]!r}: expected 0 < fill <= 1")
+                raise ValueError(
+                    f"column 'fill', row {i}: got {float(x[i])!r}: expected 0 < fill <= 1"
+                )
             if against == "liquid_mass" and not (
                 x[i] > 0.0 and (capacity is None or x[i] <= capacity * (1.0 + 1e-12))
             ):
                 upper = "" if capacity is None else f" <= capacity {capacity!r} kg"
                 raise ValueError(
-                    f"column 'liquid_mass', row {i}: got {x[i]!r}: expected a mass > 0{upper}"
+                    f"column 'liquid_mass', row {i}: got {float(x[i])!r}: "
+                    f"expected a mass > 0{upper}"
                 )
         mass = x * capacity if against == "fill" else x
 
@@ -1184,7 +1237,9 @@ def _column_values(name: str, values: object, n_rows: int | None) -> np.ndarray:
         )
     for i, v in enumerate(arr):
         if not math.isfinite(v):
-            raise ValueError(f"column {name!r}, row {i}: got {v!r}: expected a finite number")
+            raise ValueError(
+                f"column {name!r}, row {i}: got {float(v)!r}: expected a finite number"
+            )
     if isinstance(values, (list, tuple)):
         for i, v in enumerate(values):
             if isinstance(v, bool):
