@@ -23,7 +23,9 @@ def test_c_and_casadi_agree(model_of, name):
         for fn in ("xdot", "outputs_at", "forcing"):
             worst = max(worst, rel_err(getattr(mc, fn)(x, u, p), getattr(mx, fn)(x, u, p)))
         worst = max(worst, rel_err(mc.mass_matrix(x, p), mx.mass_matrix(x, p)))
-        worst = max(worst, rel_err(mc.rk4_step(x, u, p, 0.01), mx.rk4_step(x, u, p, 0.01)))
+        # a short step: at random states the smallest pendula of alina_like are so fast that a
+        # long RK4 step diverges, and comparing two divergent results says nothing
+        worst = max(worst, rel_err(mc.rk4_step(x, u, p, 1e-4), mx.rk4_step(x, u, p, 1e-4)))
     assert worst <= 1e-12, worst
 
 

@@ -108,8 +108,15 @@ def test_shipped_file_satisfies_paper_eqs_1_and_2(name: str) -> None:
     for tank, liquid in zip(v.tanks, blocks, strict=True):
         if not tank.modes:
             continue
-        assert liquid is not None, f"{tank.name}: tanks with modes state their liquid"
-        m, h = liquid["mass"], liquid["com_height"]
+        if tank.geometry is not None:  # computed from the geometry: its exact liquid CoM
+            from generator.propellant import geometry_object
+
+            geo = geometry_object(tank.geometry)
+            m = tank.liquid_mass
+            h = float(geo.com_height(geo.depth(m / tank.fluid_props.density)))
+        else:
+            assert liquid is not None, f"{tank.name}: tanks with modes state their liquid"
+            m, h = liquid["mass"], liquid["com_height"]
         eq1 = tank.fixed_mass + sum(md.mass for md in tank.modes) - m
         eq2 = (tank.fixed_mass * tank.fixed_height
                + sum(md.mass * (md.hinge_height - md.length) for md in tank.modes) - m * h)

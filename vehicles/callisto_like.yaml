@@ -1,32 +1,22 @@
 # callisto_like: a CALLISTO-like reusable VTVL demonstrator (LOX/LH2) at lift-off, after the
 # example set of /work/shared/reference/slosh-physics.md §7.2 (all sizes and masses there are
 # estimates, not CALLISTO data). F_S origin at the vehicle base, x_S up the vehicle axis
-# (along thrust); both tanks are coaxial, so their axes are the F_S axes.
+# (along thrust); the tanks are coaxial, so their axes are the F_S axes.
 #
 # Tanks: capsules (cylinder + hemispherical domes), inner radius R = 0.54 m; tank frame origin at
-#   the bottom dome apex. LH2 (lower): straight length Lc = 4.30 m, bottom apex at x = 1.0 m
-#   (top apex 6.38 m). LOX (upper): Lc = 0.84 m, bottom apex at x = 6.6 m.
-#   Loads: 95 % of the §7.2 loads, LOX 1550*0.95 = 1472.5 kg (rho 1141.2), LH2 310*0.95 =
-#   294.5 kg (rho 70.8, para-H2 at NBP), i.e. ~90 % of each tank volume.
-# Slosh parameters, 1 mode per tank, §2.3 rule (ii): a flat-bottom cylinder holding the same
-#   volume, h_eq = V/(pi R^2), with the §1.1 closed forms for m_1, l_1, H_1 at depth h_eq; the
-#   hinge is then shifted by (h - h_eq), h = true liquid depth above the apex, so it refers to
-#   the capsule bottom apex. The liquid CoM (com_height) is the exact CoM of the liquid in the
-#   capsule; m0 and h0 follow from the §1.3 truncation rule, so paper eqs. (1), (2) hold.
-#     LH2: V = 4.159604520 m^3, h = 4.720614682 m, h_eq = 4.540614682 m (h_eq/R = 8.41),
-#          shift R/3 = 0.18 m. The surface is in the straight part: rule (ii) applies.
-#     LOX: V = 1.290308447 m^3, h = 1.600803497 m, h_eq = 1.408497719 m (h_eq/R = 2.61),
-#          shift 0.1923057778 m. CAUTION [estimate]: the surface lies 0.22 m inside the TOP
-#          dome, where §2.3 says neither shortcut is accurate (rule (iii): mass falls faster);
-#          rule (ii) is used anyway, so m_1 (257 kg) is likely high -- §7.2 quotes ~210 kg and
-#          l_1 0.24 m from a Ritz solution at the nominal load. Replace with a Ritz/SLOSH-ML
-#          result when one is available.
-# I0 (pitch = yaw; roll 0): computed with the §4 series (J_O, truncated to N = 1) for the
-#   equal-volume flat-bottom cylinder, about that cylinder's fixed-mass point, and used as is
-#   (I0/I_rig = 0.259 for LOX, 0.768 for LH2).
+#   the bottom dome apex. LH2 (lower): straight length Lc = 4.30 m, bottom apex at x = 1.0 m.
+#   LOX (upper): Lc = 0.84 m, bottom apex at x = 6.6 m. One slosh mode each, parameters computed
+#   from the geometry at every fill (Ritz solver for tanks of revolution, §2.3), smooth-wall
+#   damping from the Mikishev-Dorozhkin correlations (§3), very low for cryogens.
+#   Loads: 95 % of the §7.2 loads, LOX 1550*0.95 = 1472.5 kg, LH2 310*0.95 = 294.5 kg.
+# H2O2: a small spherical tank for the RCS (monopropellant; 90 % H2O2, density 1390 kg/m^3,
+#   kinematic viscosity 8.6e-7 m^2/s [estimate]), no slosh modes.
 # Dry body: estimates (§7.2: dry 1.7-2.0 t; ~13.5 m long slender body, diameter ~1.1 m).
+# Propulsion [estimate]: one 40 kN LOX/LH2 engine (MR 5.0, Isp 360 s average of SL/vac,
+#   throttle 40-100 %, +-7 deg TVC) and four 100 N H2O2 RCS thrusters (Isp 150 s) for roll and
+#   settling; the fins and aerodynamics are part of the scenario's environment model.
 name: callisto_like
-description: "CALLISTO-like LOX/LH2 VTVL demonstrator at lift-off: 2 stacked capsule tanks, 1 mode each"
+description: "CALLISTO-like LOX/LH2 VTVL demonstrator at lift-off: 2 stacked capsule tanks (1 mode, draining), H2O2 RCS"
 
 dry:
   mass: 1800.0
@@ -38,36 +28,45 @@ tanks:
     position: [1.0, 0.0, 0.0]
     fluid: LH2
     slosh_modes: 1
-    fixed:
-      mass: 278.58132019
-      height: 2.35220998111
-      inertia: [0.0, 404.8641548, 404.8641548]
-    modes:
-      - mass: 15.91867981
-        length: 0.2932895703
-        hinge_height: 4.427325333
-    liquid:
-      mass: 294.5
-      com_height: 2.44852344154
-
+    geometry: {shape: capsule, radius: 0.54, length: 4.30}
+    liquid_mass: 294.5
   - name: LOX
     position: [6.6, 0.0, 0.0]
     fluid: LOX
     slosh_modes: 1
-    fixed:
-      mass: 1215.9470531
-      height: 0.848364455079
-      inertia: [0.0, 90.77880781, 90.77880781]
-    modes:
-      - mass: 256.5529469
-        length: 0.2933291099
-        hinge_height: 1.317106561
-    liquid:
-      mass: 1472.5
-      com_height: 0.87892657464
+    geometry: {shape: capsule, radius: 0.54, length: 0.84}
+    liquid_mass: 1472.5
+  - name: H2O2
+    position: [8.6, 0.0, 0.0]
+    fluid: {name: H2O2, density: 1390.0, viscosity: 8.6e-7}
+    slosh_modes: 0
+    geometry: {shape: sphere, radius: 0.2}
+    liquid_mass: 30.0
+
+engines:
+  - name: main
+    thrust: 40000.0
+    isp: 360.0
+    position: [0.0, 0.0, 0.0]
+    direction: [1.0, 0.0, 0.0]
+    throttle_range: [0.4, 1.0]
+    gimbal_max_deg: 7.0
+    mixture_ratio: 5.0
+    feed:
+      oxidizer: [[LOX]]
+      fuel: [[LH2]]
+
+thrusters:
+  - name: rcs
+    thrust: 100.0
+    isp: 150.0
+    feed:
+      propellant: [[H2O2]]
+    units:
+      - {position: [9.0, 0.55, 0.0], direction: [0.0, 0.0, 1.0]}    # torque about +x (with 2)
+      - {position: [9.0, -0.55, 0.0], direction: [0.0, 0.0, -1.0]}  # torque about +x (with 1)
+      - {position: [9.0, 0.55, 0.0], direction: [0.0, 0.0, -1.0]}   # torque about -x (with 4)
+      - {position: [9.0, -0.55, 0.0], direction: [0.0, 0.0, 1.0]}   # torque about -x (with 3)
 
 initial:
-  position: [0.0, 0.0, 0.0]
   quaternion: [1.0, 0.0, 0.0, 0.0]
-  velocity: [0.0, 0.0, 0.0]
-  angular_rate_deg_s: [0.0, 0.0, 0.0]

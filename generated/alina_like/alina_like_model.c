@@ -427,27 +427,27 @@ const char *const alina_like_param_names[ALINA_LIKE_NP] = {
     "ddl_BFT2_3",
     "dh_BFT2_3",
     "ddh_BFT2_3",
-    "m0_HeT",
-    "h0_HeT",
-    "I0_xx_HeT",
-    "I0_yy_HeT",
-    "I0_zz_HeT",
-    "dh0_HeT",
-    "ddh0_HeT",
-    "m0_OxAux",
-    "h0_OxAux",
-    "I0_xx_OxAux",
-    "I0_yy_OxAux",
-    "I0_zz_OxAux",
-    "dh0_OxAux",
-    "ddh0_OxAux",
-    "m0_FuAux",
-    "h0_FuAux",
-    "I0_xx_FuAux",
-    "I0_yy_FuAux",
-    "I0_zz_FuAux",
-    "dh0_FuAux",
-    "ddh0_FuAux",
+    "m0_HE",
+    "h0_HE",
+    "I0_xx_HE",
+    "I0_yy_HE",
+    "I0_zz_HE",
+    "dh0_HE",
+    "ddh0_HE",
+    "m0_MONS",
+    "h0_MONS",
+    "I0_xx_MONS",
+    "I0_yy_MONS",
+    "I0_zz_MONS",
+    "dh0_MONS",
+    "ddh0_MONS",
+    "m0_MMHS",
+    "h0_MMHS",
+    "I0_xx_MMHS",
+    "I0_yy_MMHS",
+    "I0_zz_MMHS",
+    "dh0_MMHS",
+    "ddh0_MMHS",
 };
 const char *const alina_like_output_names[ALINA_LIKE_NY] = {
     "m_total",
@@ -476,9 +476,9 @@ const char *const alina_like_output_names[ALINA_LIKE_NY] = {
     "a_axial_BFT1",
     "a_axial_UFT2",
     "a_axial_BFT2",
-    "a_axial_HeT",
-    "a_axial_OxAux",
-    "a_axial_FuAux",
+    "a_axial_HE",
+    "a_axial_MONS",
+    "a_axial_MMHS",
     "theta_y_UOT1_1",
     "theta_z_UOT1_1",
     "r_bob_S_UOT1_1_x",
@@ -673,7 +673,7 @@ const char *const alina_like_output_names[ALINA_LIKE_NY] = {
     "v_bob_S_BFT2_3_z",
 };
 const double alina_like_nominal_params[ALINA_LIKE_NP] = {
-    1189.0,
+    1188.0,
     0.3,
     0.0,
     0.0,
@@ -689,225 +689,225 @@ const double alina_like_nominal_params[ALINA_LIKE_NP] = {
     0.0,
     0.0,
     0.0,
-    35.0349,
-    0.442811680286,
+    4.725998701829937,
+    0.44297135350853134,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    108.4455,
-    0.3423947,
+    35.12684522107304,
+    0.3918672886012351,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    1.276,
-    0.08328633202,
+    0.13399750920928233,
+    0.07627028175562563,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.2436,
-    0.0503466303,
+    0.01315856788774146,
+    0.04299408479907921,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    35.0349,
-    0.442811680286,
+    97.26964997381972,
+    0.44274254969981996,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    108.4455,
-    0.3423947,
+    148.7866025002684,
+    0.28872898399793445,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    1.276,
-    0.08328633202,
+    3.5519275154677237,
+    0.08420647494475554,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.2436,
-    0.0503466303,
+    0.8918200104441446,
+    0.052163872356169816,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    35.0349,
-    0.442811680286,
+    4.725998701829937,
+    0.44297135350853134,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    108.4455,
-    0.3423947,
+    35.12684522107304,
+    0.3918672886012351,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    1.276,
-    0.08328633202,
+    0.13399750920928233,
+    0.07627028175562563,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.2436,
-    0.0503466303,
+    0.01315856788774146,
+    0.04299408479907921,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    35.0349,
-    0.442811680286,
+    97.26964997381972,
+    0.44274254969981996,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    108.4455,
-    0.3423947,
+    148.7866025002684,
+    0.28872898399793445,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    1.276,
-    0.08328633202,
+    3.5519275154677237,
+    0.08420647494475554,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.2436,
-    0.0503466303,
+    0.8918200104441446,
+    0.052163872356169816,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    21.26256,
-    0.442811680286,
+    2.8008267721605193,
+    0.44297233937462044,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    65.8152,
-    0.3423947,
+    21.11262766343114,
+    0.392474030568364,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.7744,
-    0.08328633202,
+    0.07890545318674315,
+    0.07614661272589185,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.14784,
-    0.0503466303,
+    0.007640111221599015,
+    0.04285672597020855,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    21.26256,
-    0.442811680286,
+    58.510964601646805,
+    0.44274422640270183,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    65.8152,
-    0.3423947,
+    90.81384610276433,
+    0.28990673160536207,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.7744,
-    0.08328633202,
+    2.1400011495605495,
+    0.08425653025972839,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.14784,
-    0.0503466303,
+    0.5351881460283168,
+    0.05217657756436231,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    21.26256,
-    0.442811680286,
+    2.8008267721605193,
+    0.44297233937462044,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    65.8152,
-    0.3423947,
+    21.11262766343114,
+    0.392474030568364,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.7744,
-    0.08328633202,
+    0.07890545318674315,
+    0.07614661272589185,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.14784,
-    0.0503466303,
+    0.007640111221599015,
+    0.04285672597020855,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    21.26256,
-    0.442811680286,
+    58.510964601646805,
+    0.44274422640270183,
     0.0,
     0.0,
     0.0,
     0.0,
     0.0,
-    65.8152,
-    0.3423947,
+    90.81384610276433,
+    0.28990673160536207,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.7744,
-    0.08328633202,
+    2.1400011495605495,
+    0.08425653025972839,
     0.443,
     0.0,
     0.0,
     0.0,
     0.0,
-    0.14784,
-    0.0503466303,
+    0.5351881460283168,
+    0.05217657756436231,
     0.443,
     0.0,
     0.0,
@@ -1066,15 +1066,15 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double rT_BOT2_x = 0.1;
     const double rT_BOT2_y = -0.2;
     const double rT_BOT2_z = -0.95;
-    const double rT_FuAux_x = 0.0;
-    const double rT_FuAux_y = 0.0;
-    const double rT_FuAux_z = 0.0;
-    const double rT_HeT_x = 0.0;
-    const double rT_HeT_y = 0.0;
-    const double rT_HeT_z = 0.0;
-    const double rT_OxAux_x = 0.0;
-    const double rT_OxAux_y = 0.0;
-    const double rT_OxAux_z = 0.0;
+    const double rT_HE_x = 0.0;
+    const double rT_HE_y = 0.0;
+    const double rT_HE_z = 0.0;
+    const double rT_MMHS_x = 0.0;
+    const double rT_MMHS_y = 0.0;
+    const double rT_MMHS_z = 0.0;
+    const double rT_MONS_x = 0.0;
+    const double rT_MONS_y = 0.0;
+    const double rT_MONS_z = 0.0;
     const double rT_UFT1_x = 0.1;
     const double rT_UFT1_y = 0.95;
     const double rT_UFT1_z = 0.2;
@@ -1327,27 +1327,27 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double ddl_BFT2_3 = p[237];
     const double dh_BFT2_3 = p[238];
     const double ddh_BFT2_3 = p[239];
-    const double m0_HeT = p[240];
-    const double h0_HeT = p[241];
-    const double I0_xx_HeT = p[242];
-    const double I0_yy_HeT = p[243];
-    const double I0_zz_HeT = p[244];
-    const double dh0_HeT = p[245];
-    const double ddh0_HeT = p[246];
-    const double m0_OxAux = p[247];
-    const double h0_OxAux = p[248];
-    const double I0_xx_OxAux = p[249];
-    const double I0_yy_OxAux = p[250];
-    const double I0_zz_OxAux = p[251];
-    const double dh0_OxAux = p[252];
-    const double ddh0_OxAux = p[253];
-    const double m0_FuAux = p[254];
-    const double h0_FuAux = p[255];
-    const double I0_xx_FuAux = p[256];
-    const double I0_yy_FuAux = p[257];
-    const double I0_zz_FuAux = p[258];
-    const double dh0_FuAux = p[259];
-    const double ddh0_FuAux = p[260];
+    const double m0_HE = p[240];
+    const double h0_HE = p[241];
+    const double I0_xx_HE = p[242];
+    const double I0_yy_HE = p[243];
+    const double I0_zz_HE = p[244];
+    const double dh0_HE = p[245];
+    const double ddh0_HE = p[246];
+    const double m0_MONS = p[247];
+    const double h0_MONS = p[248];
+    const double I0_xx_MONS = p[249];
+    const double I0_yy_MONS = p[250];
+    const double I0_zz_MONS = p[251];
+    const double dh0_MONS = p[252];
+    const double ddh0_MONS = p[253];
+    const double m0_MMHS = p[254];
+    const double h0_MMHS = p[255];
+    const double I0_xx_MMHS = p[256];
+    const double I0_yy_MMHS = p[257];
+    const double I0_zz_MMHS = p[258];
+    const double dh0_MMHS = p[259];
+    const double ddh0_MMHS = p[260];
     const double F_S_x = u[0];
     const double F_S_y = u[1];
     const double F_S_z = u[2];
@@ -1527,14 +1527,14 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double g_S_x = C_NS_00*g_N_x + C_NS_10*g_N_y + C_NS_20*g_N_z;
     const double g_S_y = C_NS_01*g_N_x + C_NS_11*g_N_y + C_NS_21*g_N_z;
     const double g_S_z = C_NS_02*g_N_x + C_NS_12*g_N_y + C_NS_22*g_N_z;
-    const double b_c0 = m0_BFT1 + m0_BFT2 + m0_BOT1 + m0_BOT2 + m0_FuAux + m0_HeT + m0_OxAux + m0_UFT1 + m0_UFT2 + m0_UOT1 + m0_UOT2 + m_BFT1_1 + m_BFT1_2 + m_BFT1_3 + m_BFT2_1 + m_BFT2_2 + m_BFT2_3 + m_BOT1_1 + m_BOT1_2 + m_BOT1_3 + m_BOT2_1 + m_BOT2_2 + m_BOT2_3 + m_UFT1_1 + m_UFT1_2 + m_UFT1_3 + m_UFT2_1 + m_UFT2_2 + m_UFT2_3 + m_UOT1_1 + m_UOT1_2 + m_UOT1_3 + m_UOT2_1 + m_UOT2_2 + m_UOT2_3 + m_dry;
+    const double b_c0 = m0_BFT1 + m0_BFT2 + m0_BOT1 + m0_BOT2 + m0_HE + m0_MMHS + m0_MONS + m0_UFT1 + m0_UFT2 + m0_UOT1 + m0_UOT2 + m_BFT1_1 + m_BFT1_2 + m_BFT1_3 + m_BFT2_1 + m_BFT2_2 + m_BFT2_3 + m_BOT1_1 + m_BOT1_2 + m_BOT1_3 + m_BOT2_1 + m_BOT2_2 + m_BOT2_3 + m_UFT1_1 + m_UFT1_2 + m_UFT1_3 + m_UFT2_1 + m_UFT2_2 + m_UFT2_3 + m_UOT1_1 + m_UOT1_2 + m_UOT1_3 + m_UOT2_1 + m_UOT2_2 + m_UOT2_3 + m_dry;
     const double b_c1 = m0_BFT1*rT_BFT1_z;
     const double b_c2 = m0_BFT2*rT_BFT2_z;
     const double b_c3 = m0_BOT1*rT_BOT1_z;
     const double b_c4 = m0_BOT2*rT_BOT2_z;
-    const double b_c5 = m0_FuAux*rT_FuAux_z;
-    const double b_c6 = m0_HeT*rT_HeT_z;
-    const double b_c7 = m0_OxAux*rT_OxAux_z;
+    const double b_c5 = m0_HE*rT_HE_z;
+    const double b_c6 = m0_MMHS*rT_MMHS_z;
+    const double b_c7 = m0_MONS*rT_MONS_z;
     const double b_c8 = m0_UFT1*rT_UFT1_z;
     const double b_c9 = m0_UFT2*rT_UFT2_z;
     const double b_c10 = m0_UOT1*rT_UOT1_z;
@@ -1689,9 +1689,9 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double b_c159 = m0_BFT2*rT_BFT2_y;
     const double b_c160 = m0_BOT1*rT_BOT1_y;
     const double b_c161 = m0_BOT2*rT_BOT2_y;
-    const double b_c162 = m0_FuAux*rT_FuAux_y;
-    const double b_c163 = m0_HeT*rT_HeT_y;
-    const double b_c164 = m0_OxAux*rT_OxAux_y;
+    const double b_c162 = m0_HE*rT_HE_y;
+    const double b_c163 = m0_MMHS*rT_MMHS_y;
+    const double b_c164 = m0_MONS*rT_MONS_y;
     const double b_c165 = m0_UFT1*rT_UFT1_y;
     const double b_c166 = m0_UFT2*rT_UFT2_y;
     const double b_c167 = m0_UOT1*rT_UOT1_y;
@@ -1835,12 +1835,12 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double b_c305 = b_c304*m0_BOT1;
     const double b_c306 = h0_BOT2 + rT_BOT2_x;
     const double b_c307 = b_c306*m0_BOT2;
-    const double b_c308 = h0_FuAux + rT_FuAux_x;
-    const double b_c309 = b_c308*m0_FuAux;
-    const double b_c310 = h0_HeT + rT_HeT_x;
-    const double b_c311 = b_c310*m0_HeT;
-    const double b_c312 = h0_OxAux + rT_OxAux_x;
-    const double b_c313 = b_c312*m0_OxAux;
+    const double b_c308 = h0_HE + rT_HE_x;
+    const double b_c309 = b_c308*m0_HE;
+    const double b_c310 = h0_MMHS + rT_MMHS_x;
+    const double b_c311 = b_c310*m0_MMHS;
+    const double b_c312 = h0_MONS + rT_MONS_x;
+    const double b_c313 = b_c312*m0_MONS;
     const double b_c314 = h0_UFT1 + rT_UFT1_x;
     const double b_c315 = b_c314*m0_UFT1;
     const double b_c316 = h0_UFT2 + rT_UFT2_x;
@@ -1978,12 +1978,12 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double b_c448 = (rT_BOT1_z*rT_BOT1_z);
     const double b_c449 = (rT_BOT2_y*rT_BOT2_y);
     const double b_c450 = (rT_BOT2_z*rT_BOT2_z);
-    const double b_c451 = (rT_FuAux_y*rT_FuAux_y);
-    const double b_c452 = (rT_FuAux_z*rT_FuAux_z);
-    const double b_c453 = (rT_HeT_y*rT_HeT_y);
-    const double b_c454 = (rT_HeT_z*rT_HeT_z);
-    const double b_c455 = (rT_OxAux_y*rT_OxAux_y);
-    const double b_c456 = (rT_OxAux_z*rT_OxAux_z);
+    const double b_c451 = (rT_HE_y*rT_HE_y);
+    const double b_c452 = (rT_HE_z*rT_HE_z);
+    const double b_c453 = (rT_MMHS_y*rT_MMHS_y);
+    const double b_c454 = (rT_MMHS_z*rT_MMHS_z);
+    const double b_c455 = (rT_MONS_y*rT_MONS_y);
+    const double b_c456 = (rT_MONS_z*rT_MONS_z);
     const double b_c457 = (rT_UFT1_y*rT_UFT1_y);
     const double b_c458 = (rT_UFT1_z*rT_UFT1_z);
     const double b_c459 = (rT_UFT2_y*rT_UFT2_y);
@@ -2047,9 +2047,9 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double b_c517 = b_c2*rT_BFT2_y;
     const double b_c518 = b_c3*rT_BOT1_y;
     const double b_c519 = b_c4*rT_BOT2_y;
-    const double b_c520 = b_c5*rT_FuAux_y;
-    const double b_c521 = b_c6*rT_HeT_y;
-    const double b_c522 = b_c7*rT_OxAux_y;
+    const double b_c520 = b_c5*rT_HE_y;
+    const double b_c521 = b_c6*rT_MMHS_y;
+    const double b_c522 = b_c7*rT_MONS_y;
     const double b_c523 = b_c8*rT_UFT1_y;
     const double b_c524 = b_c9*rT_UFT2_y;
     const double b_c525 = b_c10*rT_UOT1_y;
@@ -2307,15 +2307,15 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double b_c777 = -b_c306*omega_SN_S_y + omega_SN_S_x*rT_BOT2_y + v_SN_S_z;
     const double b_c778 = b_c306*omega_SN_S_z - omega_SN_S_x*rT_BOT2_z + v_SN_S_y;
     const double b_c779 = b_c777*omega_SN_S_y - b_c778*omega_SN_S_z + ddh0_BOT2;
-    const double b_c780 = -b_c308*omega_SN_S_y + omega_SN_S_x*rT_FuAux_y + v_SN_S_z;
-    const double b_c781 = b_c308*omega_SN_S_z - omega_SN_S_x*rT_FuAux_z + v_SN_S_y;
-    const double b_c782 = b_c780*omega_SN_S_y - b_c781*omega_SN_S_z + ddh0_FuAux;
-    const double b_c783 = -b_c310*omega_SN_S_y + omega_SN_S_x*rT_HeT_y + v_SN_S_z;
-    const double b_c784 = b_c310*omega_SN_S_z - omega_SN_S_x*rT_HeT_z + v_SN_S_y;
-    const double b_c785 = b_c783*omega_SN_S_y - b_c784*omega_SN_S_z + ddh0_HeT;
-    const double b_c786 = -b_c312*omega_SN_S_y + omega_SN_S_x*rT_OxAux_y + v_SN_S_z;
-    const double b_c787 = b_c312*omega_SN_S_z - omega_SN_S_x*rT_OxAux_z + v_SN_S_y;
-    const double b_c788 = b_c786*omega_SN_S_y - b_c787*omega_SN_S_z + ddh0_OxAux;
+    const double b_c780 = -b_c308*omega_SN_S_y + omega_SN_S_x*rT_HE_y + v_SN_S_z;
+    const double b_c781 = b_c308*omega_SN_S_z - omega_SN_S_x*rT_HE_z + v_SN_S_y;
+    const double b_c782 = b_c780*omega_SN_S_y - b_c781*omega_SN_S_z + ddh0_HE;
+    const double b_c783 = -b_c310*omega_SN_S_y + omega_SN_S_x*rT_MMHS_y + v_SN_S_z;
+    const double b_c784 = b_c310*omega_SN_S_z - omega_SN_S_x*rT_MMHS_z + v_SN_S_y;
+    const double b_c785 = b_c783*omega_SN_S_y - b_c784*omega_SN_S_z + ddh0_MMHS;
+    const double b_c786 = -b_c312*omega_SN_S_y + omega_SN_S_x*rT_MONS_y + v_SN_S_z;
+    const double b_c787 = b_c312*omega_SN_S_z - omega_SN_S_x*rT_MONS_z + v_SN_S_y;
+    const double b_c788 = b_c786*omega_SN_S_y - b_c787*omega_SN_S_z + ddh0_MONS;
     const double b_c789 = -b_c314*omega_SN_S_y + omega_SN_S_x*rT_UFT1_y + v_SN_S_z;
     const double b_c790 = b_c314*omega_SN_S_z - omega_SN_S_x*rT_UFT1_z + v_SN_S_y;
     const double b_c791 = b_c789*omega_SN_S_y - b_c790*omega_SN_S_z + ddh0_UFT1;
@@ -2748,12 +2748,12 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double b_c1218 = b_c1217*omega_SN_S_z - b_c774*omega_SN_S_x + dh0_BOT1*omega_SN_S_z;
     const double b_c1219 = dh0_BOT2 + omega_SN_S_y*rT_BOT2_z - omega_SN_S_z*rT_BOT2_y + v_SN_S_x;
     const double b_c1220 = b_c1219*omega_SN_S_z - b_c777*omega_SN_S_x + dh0_BOT2*omega_SN_S_z;
-    const double b_c1221 = dh0_FuAux + omega_SN_S_y*rT_FuAux_z - omega_SN_S_z*rT_FuAux_y + v_SN_S_x;
-    const double b_c1222 = b_c1221*omega_SN_S_z - b_c780*omega_SN_S_x + dh0_FuAux*omega_SN_S_z;
-    const double b_c1223 = dh0_HeT + omega_SN_S_y*rT_HeT_z - omega_SN_S_z*rT_HeT_y + v_SN_S_x;
-    const double b_c1224 = b_c1223*omega_SN_S_z - b_c783*omega_SN_S_x + dh0_HeT*omega_SN_S_z;
-    const double b_c1225 = dh0_OxAux + omega_SN_S_y*rT_OxAux_z - omega_SN_S_z*rT_OxAux_y + v_SN_S_x;
-    const double b_c1226 = b_c1225*omega_SN_S_z - b_c786*omega_SN_S_x + dh0_OxAux*omega_SN_S_z;
+    const double b_c1221 = dh0_HE + omega_SN_S_y*rT_HE_z - omega_SN_S_z*rT_HE_y + v_SN_S_x;
+    const double b_c1222 = b_c1221*omega_SN_S_z - b_c780*omega_SN_S_x + dh0_HE*omega_SN_S_z;
+    const double b_c1223 = dh0_MMHS + omega_SN_S_y*rT_MMHS_z - omega_SN_S_z*rT_MMHS_y + v_SN_S_x;
+    const double b_c1224 = b_c1223*omega_SN_S_z - b_c783*omega_SN_S_x + dh0_MMHS*omega_SN_S_z;
+    const double b_c1225 = dh0_MONS + omega_SN_S_y*rT_MONS_z - omega_SN_S_z*rT_MONS_y + v_SN_S_x;
+    const double b_c1226 = b_c1225*omega_SN_S_z - b_c786*omega_SN_S_x + dh0_MONS*omega_SN_S_z;
     const double b_c1227 = dh0_UFT1 + omega_SN_S_y*rT_UFT1_z - omega_SN_S_z*rT_UFT1_y + v_SN_S_x;
     const double b_c1228 = b_c1227*omega_SN_S_z - b_c789*omega_SN_S_x + dh0_UFT1*omega_SN_S_z;
     const double b_c1229 = dh0_UFT2 + omega_SN_S_y*rT_UFT2_z - omega_SN_S_z*rT_UFT2_y + v_SN_S_x;
@@ -2912,9 +2912,9 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double b_c1382 = -b_c1215*omega_SN_S_y + b_c772*omega_SN_S_x - dh0_BFT2*omega_SN_S_y;
     const double b_c1383 = -b_c1217*omega_SN_S_y + b_c775*omega_SN_S_x - dh0_BOT1*omega_SN_S_y;
     const double b_c1384 = -b_c1219*omega_SN_S_y + b_c778*omega_SN_S_x - dh0_BOT2*omega_SN_S_y;
-    const double b_c1385 = -b_c1221*omega_SN_S_y + b_c781*omega_SN_S_x - dh0_FuAux*omega_SN_S_y;
-    const double b_c1386 = -b_c1223*omega_SN_S_y + b_c784*omega_SN_S_x - dh0_HeT*omega_SN_S_y;
-    const double b_c1387 = -b_c1225*omega_SN_S_y + b_c787*omega_SN_S_x - dh0_OxAux*omega_SN_S_y;
+    const double b_c1385 = -b_c1221*omega_SN_S_y + b_c781*omega_SN_S_x - dh0_HE*omega_SN_S_y;
+    const double b_c1386 = -b_c1223*omega_SN_S_y + b_c784*omega_SN_S_x - dh0_MMHS*omega_SN_S_y;
+    const double b_c1387 = -b_c1225*omega_SN_S_y + b_c787*omega_SN_S_x - dh0_MONS*omega_SN_S_y;
     const double b_c1388 = -b_c1227*omega_SN_S_y + b_c790*omega_SN_S_x - dh0_UFT1*omega_SN_S_y;
     const double b_c1389 = -b_c1229*omega_SN_S_y + b_c793*omega_SN_S_x - dh0_UFT2*omega_SN_S_y;
     const double b_c1390 = -b_c1231*omega_SN_S_y + b_c796*omega_SN_S_x - dh0_UOT1*omega_SN_S_y;
@@ -3001,21 +3001,21 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     blk[18] = 0;
     blk[19] = -b_c1 - b_c10 - b_c11 - b_c12 - b_c2 - b_c3 - b_c4 + b_c419*m_BFT1_1 + b_c420*m_BFT1_2 + b_c421*m_BFT1_3 + b_c422*m_BFT2_1 + b_c423*m_BFT2_2 + b_c424*m_BFT2_3 + b_c425*m_BOT1_1 + b_c426*m_BOT1_2 + b_c427*m_BOT1_3 + b_c428*m_BOT2_1 + b_c429*m_BOT2_2 + b_c430*m_BOT2_3 + b_c431*m_UFT1_1 + b_c432*m_UFT1_2 + b_c433*m_UFT1_3 + b_c434*m_UFT2_1 + b_c435*m_UFT2_2 + b_c436*m_UFT2_3 + b_c437*m_UOT1_1 + b_c438*m_UOT1_2 + b_c439*m_UOT1_3 + b_c440*m_UOT2_1 + b_c441*m_UOT2_2 + b_c442*m_UOT2_3 - b_c5 - b_c6 - b_c7 - b_c8 - b_c9;
     blk[20] = b_c298;
-    blk[21] = I0_xx_BFT1 + I0_xx_BFT2 + I0_xx_BOT1 + I0_xx_BOT2 + I0_xx_FuAux + I0_xx_HeT + I0_xx_OxAux + I0_xx_UFT1 + I0_xx_UFT2 + I0_xx_UOT1 + I0_xx_UOT2 + I_dry_xx + m0_BFT1*(b_c443 + b_c444) + m0_BFT2*(b_c445 + b_c446) + m0_BOT1*(b_c447 + b_c448) + m0_BOT2*(b_c449 + b_c450) + m0_FuAux*(b_c451 + b_c452) + m0_HeT*(b_c453 + b_c454) + m0_OxAux*(b_c455 + b_c456) + m0_UFT1*(b_c457 + b_c458) + m0_UFT2*(b_c459 + b_c460) + m0_UOT1*(b_c461 + b_c462) + m0_UOT2*(b_c463 + b_c464) + m_BFT1_1*(-b_c17*b_c419 + (b_c174*b_c174)) + m_BFT1_2*((b_c179*b_c179) - b_c23*b_c420) + m_BFT1_3*((b_c184*b_c184) - b_c29*b_c421) + m_BFT2_1*((b_c190*b_c190) - b_c35*b_c422) + m_BFT2_2*((b_c195*b_c195) - b_c41*b_c423) + m_BFT2_3*((b_c200*b_c200) - b_c424*b_c47) + m_BOT1_1*((b_c206*b_c206) - b_c425*b_c53) + m_BOT1_2*((b_c211*b_c211) - b_c426*b_c59) + m_BOT1_3*((b_c216*b_c216) - b_c427*b_c65) + m_BOT2_1*((b_c222*b_c222) - b_c428*b_c71) + m_BOT2_2*((b_c227*b_c227) - b_c429*b_c77) + m_BOT2_3*((b_c232*b_c232) - b_c430*b_c83) + m_UFT1_1*((b_c238*b_c238) - b_c431*b_c89) + m_UFT1_2*((b_c243*b_c243) - b_c432*b_c95) + m_UFT1_3*(-b_c101*b_c433 + (b_c248*b_c248)) + m_UFT2_1*(-b_c107*b_c434 + (b_c254*b_c254)) + m_UFT2_2*(-b_c113*b_c435 + (b_c259*b_c259)) + m_UFT2_3*(-b_c119*b_c436 + (b_c264*b_c264)) + m_UOT1_1*(-b_c125*b_c437 + (b_c270*b_c270)) + m_UOT1_2*(-b_c131*b_c438 + (b_c275*b_c275)) + m_UOT1_3*(-b_c137*b_c439 + (b_c280*b_c280)) + m_UOT2_1*(-b_c143*b_c440 + (b_c286*b_c286)) + m_UOT2_2*(-b_c149*b_c441 + (b_c291*b_c291)) + m_UOT2_3*(-b_c155*b_c442 + (b_c296*b_c296)) + m_dry*(b_c465 + b_c466);
+    blk[21] = I0_xx_BFT1 + I0_xx_BFT2 + I0_xx_BOT1 + I0_xx_BOT2 + I0_xx_HE + I0_xx_MMHS + I0_xx_MONS + I0_xx_UFT1 + I0_xx_UFT2 + I0_xx_UOT1 + I0_xx_UOT2 + I_dry_xx + m0_BFT1*(b_c443 + b_c444) + m0_BFT2*(b_c445 + b_c446) + m0_BOT1*(b_c447 + b_c448) + m0_BOT2*(b_c449 + b_c450) + m0_HE*(b_c451 + b_c452) + m0_MMHS*(b_c453 + b_c454) + m0_MONS*(b_c455 + b_c456) + m0_UFT1*(b_c457 + b_c458) + m0_UFT2*(b_c459 + b_c460) + m0_UOT1*(b_c461 + b_c462) + m0_UOT2*(b_c463 + b_c464) + m_BFT1_1*(-b_c17*b_c419 + (b_c174*b_c174)) + m_BFT1_2*((b_c179*b_c179) - b_c23*b_c420) + m_BFT1_3*((b_c184*b_c184) - b_c29*b_c421) + m_BFT2_1*((b_c190*b_c190) - b_c35*b_c422) + m_BFT2_2*((b_c195*b_c195) - b_c41*b_c423) + m_BFT2_3*((b_c200*b_c200) - b_c424*b_c47) + m_BOT1_1*((b_c206*b_c206) - b_c425*b_c53) + m_BOT1_2*((b_c211*b_c211) - b_c426*b_c59) + m_BOT1_3*((b_c216*b_c216) - b_c427*b_c65) + m_BOT2_1*((b_c222*b_c222) - b_c428*b_c71) + m_BOT2_2*((b_c227*b_c227) - b_c429*b_c77) + m_BOT2_3*((b_c232*b_c232) - b_c430*b_c83) + m_UFT1_1*((b_c238*b_c238) - b_c431*b_c89) + m_UFT1_2*((b_c243*b_c243) - b_c432*b_c95) + m_UFT1_3*(-b_c101*b_c433 + (b_c248*b_c248)) + m_UFT2_1*(-b_c107*b_c434 + (b_c254*b_c254)) + m_UFT2_2*(-b_c113*b_c435 + (b_c259*b_c259)) + m_UFT2_3*(-b_c119*b_c436 + (b_c264*b_c264)) + m_UOT1_1*(-b_c125*b_c437 + (b_c270*b_c270)) + m_UOT1_2*(-b_c131*b_c438 + (b_c275*b_c275)) + m_UOT1_3*(-b_c137*b_c439 + (b_c280*b_c280)) + m_UOT2_1*(-b_c143*b_c440 + (b_c286*b_c286)) + m_UOT2_2*(-b_c149*b_c441 + (b_c291*b_c291)) + m_UOT2_3*(-b_c155*b_c442 + (b_c296*b_c296)) + m_dry*(b_c465 + b_c466);
     blk[22] = I_dry_xy - b_c158*b_c300 - b_c159*b_c302 - b_c160*b_c304 - b_c161*b_c306 - b_c162*b_c308 - b_c163*b_c310 - b_c164*b_c312 - b_c165*b_c314 - b_c166*b_c316 - b_c167*b_c318 - b_c168*b_c320 - b_c175*b_c324 - b_c180*b_c328 - b_c185*b_c332 - b_c191*b_c336 - b_c196*b_c340 - b_c201*b_c344 - b_c207*b_c348 - b_c212*b_c352 - b_c217*b_c356 - b_c223*b_c360 - b_c228*b_c364 - b_c233*b_c368 - b_c239*b_c372 - b_c244*b_c376 - b_c249*b_c380 - b_c255*b_c384 - b_c260*b_c388 - b_c265*b_c392 - b_c271*b_c396 - b_c276*b_c400 - b_c281*b_c404 - b_c287*b_c408 - b_c292*b_c412 - b_c297*b_c416 - b_c467;
     blk[23] = I_dry_xz + b_c325*b_c419 + b_c329*b_c420 + b_c333*b_c421 + b_c337*b_c422 + b_c341*b_c423 + b_c345*b_c424 + b_c349*b_c425 + b_c353*b_c426 + b_c357*b_c427 + b_c361*b_c428 + b_c365*b_c429 + b_c369*b_c430 + b_c373*b_c431 + b_c377*b_c432 + b_c381*b_c433 + b_c385*b_c434 + b_c389*b_c435 + b_c393*b_c436 + b_c397*b_c437 + b_c401*b_c438 + b_c405*b_c439 + b_c409*b_c440 + b_c413*b_c441 + b_c417*b_c442 - b_c468 - b_c469 - b_c470 - b_c471 - b_c472 - b_c473 - b_c474 - b_c475 - b_c476 - b_c477 - b_c478 - b_c479;
     blk[24] = b_c157;
     blk[25] = 0;
-    blk[26] = -b_c299 + b_c480*m0_BFT1 + b_c481*m0_BFT2 + b_c482*m0_BOT1 + b_c483*m0_BOT2 + b_c484*m0_FuAux + b_c485*m0_HeT + b_c486*m0_OxAux + b_c487*m0_UFT1 + b_c488*m0_UFT2 + b_c489*m0_UOT1 + b_c490*m0_UOT2 + b_c491*m_BFT1_1 + b_c492*m_BFT1_2 + b_c493*m_BFT1_3 + b_c494*m_BFT2_1 + b_c495*m_BFT2_2 + b_c496*m_BFT2_3 + b_c497*m_BOT1_1 + b_c498*m_BOT1_2 + b_c499*m_BOT1_3 + b_c500*m_BOT2_1 + b_c501*m_BOT2_2 + b_c502*m_BOT2_3 + b_c503*m_UFT1_1 + b_c504*m_UFT1_2 + b_c505*m_UFT1_3 + b_c506*m_UFT2_1 + b_c507*m_UFT2_2 + b_c508*m_UFT2_3 + b_c509*m_UOT1_1 + b_c510*m_UOT1_2 + b_c511*m_UOT1_3 + b_c512*m_UOT2_1 + b_c513*m_UOT2_2 + b_c514*m_UOT2_3;
+    blk[26] = -b_c299 + b_c480*m0_BFT1 + b_c481*m0_BFT2 + b_c482*m0_BOT1 + b_c483*m0_BOT2 + b_c484*m0_HE + b_c485*m0_MMHS + b_c486*m0_MONS + b_c487*m0_UFT1 + b_c488*m0_UFT2 + b_c489*m0_UOT1 + b_c490*m0_UOT2 + b_c491*m_BFT1_1 + b_c492*m_BFT1_2 + b_c493*m_BFT1_3 + b_c494*m_BFT2_1 + b_c495*m_BFT2_2 + b_c496*m_BFT2_3 + b_c497*m_BOT1_1 + b_c498*m_BOT1_2 + b_c499*m_BOT1_3 + b_c500*m_BOT2_1 + b_c501*m_BOT2_2 + b_c502*m_BOT2_3 + b_c503*m_UFT1_1 + b_c504*m_UFT1_2 + b_c505*m_UFT1_3 + b_c506*m_UFT2_1 + b_c507*m_UFT2_2 + b_c508*m_UFT2_3 + b_c509*m_UOT1_1 + b_c510*m_UOT1_2 + b_c511*m_UOT1_3 + b_c512*m_UOT2_1 + b_c513*m_UOT2_2 + b_c514*m_UOT2_3;
     blk[27] = I_dry_xy + b_c158*b_c480 + b_c159*b_c481 + b_c160*b_c482 + b_c161*b_c483 + b_c162*b_c484 + b_c163*b_c485 + b_c164*b_c486 + b_c165*b_c487 + b_c166*b_c488 + b_c167*b_c489 + b_c168*b_c490 + b_c175*b_c491 + b_c180*b_c492 + b_c185*b_c493 + b_c191*b_c494 + b_c196*b_c495 + b_c201*b_c496 + b_c207*b_c497 + b_c212*b_c498 + b_c217*b_c499 + b_c223*b_c500 + b_c228*b_c501 + b_c233*b_c502 + b_c239*b_c503 + b_c244*b_c504 + b_c249*b_c505 + b_c255*b_c506 + b_c260*b_c507 + b_c265*b_c508 + b_c271*b_c509 + b_c276*b_c510 + b_c281*b_c511 + b_c287*b_c512 + b_c292*b_c513 + b_c297*b_c514 - b_c467;
-    blk[28] = I0_yy_BFT1 + I0_yy_BFT2 + I0_yy_BOT1 + I0_yy_BOT2 + I0_yy_FuAux + I0_yy_HeT + I0_yy_OxAux + I0_yy_UFT1 + I0_yy_UFT2 + I0_yy_UOT1 + I0_yy_UOT2 + I_dry_yy + m0_BFT1*(-b_c300*b_c480 + b_c444) + m0_BFT2*(-b_c302*b_c481 + b_c446) + m0_BOT1*(-b_c304*b_c482 + b_c448) + m0_BOT2*(-b_c306*b_c483 + b_c450) + m0_FuAux*(-b_c308*b_c484 + b_c452) + m0_HeT*(-b_c310*b_c485 + b_c454) + m0_OxAux*(-b_c312*b_c486 + b_c456) + m0_UFT1*(-b_c314*b_c487 + b_c458) + m0_UFT2*(-b_c316*b_c488 + b_c460) + m0_UOT1*(-b_c318*b_c489 + b_c462) + m0_UOT2*(-b_c320*b_c490 + b_c464) + m_BFT1_1*((b_c17*b_c17) - b_c324*b_c491) + m_BFT1_2*((b_c23*b_c23) - b_c328*b_c492) + m_BFT1_3*((b_c29*b_c29) - b_c332*b_c493) + m_BFT2_1*(-b_c336*b_c494 + (b_c35*b_c35)) + m_BFT2_2*(-b_c340*b_c495 + (b_c41*b_c41)) + m_BFT2_3*(-b_c344*b_c496 + (b_c47*b_c47)) + m_BOT1_1*(-b_c348*b_c497 + (b_c53*b_c53)) + m_BOT1_2*(-b_c352*b_c498 + (b_c59*b_c59)) + m_BOT1_3*(-b_c356*b_c499 + (b_c65*b_c65)) + m_BOT2_1*(-b_c360*b_c500 + (b_c71*b_c71)) + m_BOT2_2*(-b_c364*b_c501 + (b_c77*b_c77)) + m_BOT2_3*(-b_c368*b_c502 + (b_c83*b_c83)) + m_UFT1_1*(-b_c372*b_c503 + (b_c89*b_c89)) + m_UFT1_2*(-b_c376*b_c504 + (b_c95*b_c95)) + m_UFT1_3*((b_c101*b_c101) - b_c380*b_c505) + m_UFT2_1*((b_c107*b_c107) - b_c384*b_c506) + m_UFT2_2*((b_c113*b_c113) - b_c388*b_c507) + m_UFT2_3*((b_c119*b_c119) - b_c392*b_c508) + m_UOT1_1*((b_c125*b_c125) - b_c396*b_c509) + m_UOT1_2*((b_c131*b_c131) - b_c400*b_c510) + m_UOT1_3*((b_c137*b_c137) - b_c404*b_c511) + m_UOT2_1*((b_c143*b_c143) - b_c408*b_c512) + m_UOT2_2*((b_c149*b_c149) - b_c412*b_c513) + m_UOT2_3*((b_c155*b_c155) - b_c416*b_c514) + m_dry*(b_c466 + b_c515);
+    blk[28] = I0_yy_BFT1 + I0_yy_BFT2 + I0_yy_BOT1 + I0_yy_BOT2 + I0_yy_HE + I0_yy_MMHS + I0_yy_MONS + I0_yy_UFT1 + I0_yy_UFT2 + I0_yy_UOT1 + I0_yy_UOT2 + I_dry_yy + m0_BFT1*(-b_c300*b_c480 + b_c444) + m0_BFT2*(-b_c302*b_c481 + b_c446) + m0_BOT1*(-b_c304*b_c482 + b_c448) + m0_BOT2*(-b_c306*b_c483 + b_c450) + m0_HE*(-b_c308*b_c484 + b_c452) + m0_MMHS*(-b_c310*b_c485 + b_c454) + m0_MONS*(-b_c312*b_c486 + b_c456) + m0_UFT1*(-b_c314*b_c487 + b_c458) + m0_UFT2*(-b_c316*b_c488 + b_c460) + m0_UOT1*(-b_c318*b_c489 + b_c462) + m0_UOT2*(-b_c320*b_c490 + b_c464) + m_BFT1_1*((b_c17*b_c17) - b_c324*b_c491) + m_BFT1_2*((b_c23*b_c23) - b_c328*b_c492) + m_BFT1_3*((b_c29*b_c29) - b_c332*b_c493) + m_BFT2_1*(-b_c336*b_c494 + (b_c35*b_c35)) + m_BFT2_2*(-b_c340*b_c495 + (b_c41*b_c41)) + m_BFT2_3*(-b_c344*b_c496 + (b_c47*b_c47)) + m_BOT1_1*(-b_c348*b_c497 + (b_c53*b_c53)) + m_BOT1_2*(-b_c352*b_c498 + (b_c59*b_c59)) + m_BOT1_3*(-b_c356*b_c499 + (b_c65*b_c65)) + m_BOT2_1*(-b_c360*b_c500 + (b_c71*b_c71)) + m_BOT2_2*(-b_c364*b_c501 + (b_c77*b_c77)) + m_BOT2_3*(-b_c368*b_c502 + (b_c83*b_c83)) + m_UFT1_1*(-b_c372*b_c503 + (b_c89*b_c89)) + m_UFT1_2*(-b_c376*b_c504 + (b_c95*b_c95)) + m_UFT1_3*((b_c101*b_c101) - b_c380*b_c505) + m_UFT2_1*((b_c107*b_c107) - b_c384*b_c506) + m_UFT2_2*((b_c113*b_c113) - b_c388*b_c507) + m_UFT2_3*((b_c119*b_c119) - b_c392*b_c508) + m_UOT1_1*((b_c125*b_c125) - b_c396*b_c509) + m_UOT1_2*((b_c131*b_c131) - b_c400*b_c510) + m_UOT1_3*((b_c137*b_c137) - b_c404*b_c511) + m_UOT2_1*((b_c143*b_c143) - b_c408*b_c512) + m_UOT2_2*((b_c149*b_c149) - b_c412*b_c513) + m_UOT2_3*((b_c155*b_c155) - b_c416*b_c514) + m_dry*(b_c466 + b_c515);
     blk[29] = I_dry_yz - b_c102*b_c248 - b_c108*b_c254 - b_c114*b_c259 - b_c120*b_c264 - b_c126*b_c270 - b_c132*b_c275 - b_c138*b_c280 - b_c144*b_c286 - b_c150*b_c291 - b_c156*b_c296 - b_c174*b_c18 - b_c179*b_c24 - b_c184*b_c30 - b_c190*b_c36 - b_c195*b_c42 - b_c200*b_c48 - b_c206*b_c54 - b_c211*b_c60 - b_c216*b_c66 - b_c222*b_c72 - b_c227*b_c78 - b_c232*b_c84 - b_c238*b_c90 - b_c243*b_c96 - b_c516 - b_c517 - b_c518 - b_c519 - b_c520 - b_c521 - b_c522 - b_c523 - b_c524 - b_c525 - b_c526 - b_c527;
     blk[30] = -b_c158 - b_c159 - b_c160 - b_c161 - b_c162 - b_c163 - b_c164 - b_c165 - b_c166 - b_c167 - b_c168 - b_c169 + b_c528 + b_c529 + b_c530 + b_c531 + b_c532 + b_c533 + b_c534 + b_c535 + b_c536 + b_c537 + b_c538 + b_c539 + b_c540 + b_c541 + b_c542 + b_c543 + b_c544 + b_c545 + b_c546 + b_c547 + b_c548 + b_c549 + b_c550 + b_c551;
     blk[31] = b_c418;
     blk[32] = 0;
     blk[33] = I_dry_xz - b_c102*b_c380 - b_c108*b_c384 - b_c114*b_c388 - b_c120*b_c392 - b_c126*b_c396 - b_c132*b_c400 - b_c138*b_c404 - b_c144*b_c408 - b_c150*b_c412 - b_c156*b_c416 - b_c18*b_c324 - b_c24*b_c328 - b_c30*b_c332 - b_c336*b_c36 - b_c340*b_c42 - b_c344*b_c48 - b_c348*b_c54 - b_c352*b_c60 - b_c356*b_c66 - b_c360*b_c72 - b_c364*b_c78 - b_c368*b_c84 - b_c372*b_c90 - b_c376*b_c96 - b_c468 - b_c469 - b_c470 - b_c471 - b_c472 - b_c473 - b_c474 - b_c475 - b_c476 - b_c477 - b_c478 - b_c479;
     blk[34] = I_dry_yz + b_c102*b_c247 + b_c108*b_c253 + b_c114*b_c258 + b_c120*b_c263 + b_c126*b_c269 + b_c132*b_c274 + b_c138*b_c279 + b_c144*b_c285 + b_c150*b_c290 + b_c156*b_c295 + b_c173*b_c18 + b_c178*b_c24 + b_c183*b_c30 + b_c189*b_c36 + b_c194*b_c42 + b_c199*b_c48 + b_c205*b_c54 + b_c210*b_c60 + b_c215*b_c66 + b_c221*b_c72 + b_c226*b_c78 + b_c231*b_c84 + b_c237*b_c90 + b_c242*b_c96 - b_c516 - b_c517 - b_c518 - b_c519 - b_c520 - b_c521 - b_c522 - b_c523 - b_c524 - b_c525 - b_c526 - b_c527;
-    blk[35] = I0_zz_BFT1 + I0_zz_BFT2 + I0_zz_BOT1 + I0_zz_BOT2 + I0_zz_FuAux + I0_zz_HeT + I0_zz_OxAux + I0_zz_UFT1 + I0_zz_UFT2 + I0_zz_UOT1 + I0_zz_UOT2 + I_dry_zz + m0_BFT1*((b_c300*b_c300) + b_c443) + m0_BFT2*((b_c302*b_c302) + b_c445) + m0_BOT1*((b_c304*b_c304) + b_c447) + m0_BOT2*((b_c306*b_c306) + b_c449) + m0_FuAux*((b_c308*b_c308) + b_c451) + m0_HeT*((b_c310*b_c310) + b_c453) + m0_OxAux*((b_c312*b_c312) + b_c455) + m0_UFT1*((b_c314*b_c314) + b_c457) + m0_UFT2*((b_c316*b_c316) + b_c459) + m0_UOT1*((b_c318*b_c318) + b_c461) + m0_UOT2*((b_c320*b_c320) + b_c463) + m_BFT1_1*(-b_c173*b_c174 + (b_c324*b_c324)) + m_BFT1_2*(-b_c178*b_c179 + (b_c328*b_c328)) + m_BFT1_3*(-b_c183*b_c184 + (b_c332*b_c332)) + m_BFT2_1*(-b_c189*b_c190 + (b_c336*b_c336)) + m_BFT2_2*(-b_c194*b_c195 + (b_c340*b_c340)) + m_BFT2_3*(-b_c199*b_c200 + (b_c344*b_c344)) + m_BOT1_1*(-b_c205*b_c206 + (b_c348*b_c348)) + m_BOT1_2*(-b_c210*b_c211 + (b_c352*b_c352)) + m_BOT1_3*(-b_c215*b_c216 + (b_c356*b_c356)) + m_BOT2_1*(-b_c221*b_c222 + (b_c360*b_c360)) + m_BOT2_2*(-b_c226*b_c227 + (b_c364*b_c364)) + m_BOT2_3*(-b_c231*b_c232 + (b_c368*b_c368)) + m_UFT1_1*(-b_c237*b_c238 + (b_c372*b_c372)) + m_UFT1_2*(-b_c242*b_c243 + (b_c376*b_c376)) + m_UFT1_3*(-b_c247*b_c248 + (b_c380*b_c380)) + m_UFT2_1*(-b_c253*b_c254 + (b_c384*b_c384)) + m_UFT2_2*(-b_c258*b_c259 + (b_c388*b_c388)) + m_UFT2_3*(-b_c263*b_c264 + (b_c392*b_c392)) + m_UOT1_1*(-b_c269*b_c270 + (b_c396*b_c396)) + m_UOT1_2*(-b_c274*b_c275 + (b_c400*b_c400)) + m_UOT1_3*(-b_c279*b_c280 + (b_c404*b_c404)) + m_UOT2_1*(-b_c285*b_c286 + (b_c408*b_c408)) + m_UOT2_2*(-b_c290*b_c291 + (b_c412*b_c412)) + m_UOT2_3*(-b_c295*b_c296 + (b_c416*b_c416)) + m_dry*(b_c465 + b_c515);
+    blk[35] = I0_zz_BFT1 + I0_zz_BFT2 + I0_zz_BOT1 + I0_zz_BOT2 + I0_zz_HE + I0_zz_MMHS + I0_zz_MONS + I0_zz_UFT1 + I0_zz_UFT2 + I0_zz_UOT1 + I0_zz_UOT2 + I_dry_zz + m0_BFT1*((b_c300*b_c300) + b_c443) + m0_BFT2*((b_c302*b_c302) + b_c445) + m0_BOT1*((b_c304*b_c304) + b_c447) + m0_BOT2*((b_c306*b_c306) + b_c449) + m0_HE*((b_c308*b_c308) + b_c451) + m0_MMHS*((b_c310*b_c310) + b_c453) + m0_MONS*((b_c312*b_c312) + b_c455) + m0_UFT1*((b_c314*b_c314) + b_c457) + m0_UFT2*((b_c316*b_c316) + b_c459) + m0_UOT1*((b_c318*b_c318) + b_c461) + m0_UOT2*((b_c320*b_c320) + b_c463) + m_BFT1_1*(-b_c173*b_c174 + (b_c324*b_c324)) + m_BFT1_2*(-b_c178*b_c179 + (b_c328*b_c328)) + m_BFT1_3*(-b_c183*b_c184 + (b_c332*b_c332)) + m_BFT2_1*(-b_c189*b_c190 + (b_c336*b_c336)) + m_BFT2_2*(-b_c194*b_c195 + (b_c340*b_c340)) + m_BFT2_3*(-b_c199*b_c200 + (b_c344*b_c344)) + m_BOT1_1*(-b_c205*b_c206 + (b_c348*b_c348)) + m_BOT1_2*(-b_c210*b_c211 + (b_c352*b_c352)) + m_BOT1_3*(-b_c215*b_c216 + (b_c356*b_c356)) + m_BOT2_1*(-b_c221*b_c222 + (b_c360*b_c360)) + m_BOT2_2*(-b_c226*b_c227 + (b_c364*b_c364)) + m_BOT2_3*(-b_c231*b_c232 + (b_c368*b_c368)) + m_UFT1_1*(-b_c237*b_c238 + (b_c372*b_c372)) + m_UFT1_2*(-b_c242*b_c243 + (b_c376*b_c376)) + m_UFT1_3*(-b_c247*b_c248 + (b_c380*b_c380)) + m_UFT2_1*(-b_c253*b_c254 + (b_c384*b_c384)) + m_UFT2_2*(-b_c258*b_c259 + (b_c388*b_c388)) + m_UFT2_3*(-b_c263*b_c264 + (b_c392*b_c392)) + m_UOT1_1*(-b_c269*b_c270 + (b_c396*b_c396)) + m_UOT1_2*(-b_c274*b_c275 + (b_c400*b_c400)) + m_UOT1_3*(-b_c279*b_c280 + (b_c404*b_c404)) + m_UOT2_1*(-b_c285*b_c286 + (b_c408*b_c408)) + m_UOT2_2*(-b_c290*b_c291 + (b_c412*b_c412)) + m_UOT2_3*(-b_c295*b_c296 + (b_c416*b_c416)) + m_dry*(b_c465 + b_c515);
     blk[36] = b_c124*m_UOT1_1;
     blk[37] = b_c394*b_c552;
     blk[38] = 0;
@@ -3400,12 +3400,12 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     blk[417] = 0;
     blk[418] = 0;
     blk[419] = m_BFT2_3*(b_c739*b_c743 + b_c741 + b_c742*b_c743);
-    blk[420] = F_S_x - b_c1012 - b_c1028 - b_c1044 - b_c1060 - b_c1076 - b_c1092 - b_c1108 - b_c1124 - b_c1140 - b_c1156 - b_c1172 - b_c1188 + b_c744 + b_c745 + b_c746 + b_c747 + b_c748 + b_c749 + b_c750 + b_c751 + b_c752 + b_c753 + b_c754 + b_c755 + b_c756 + b_c757 + b_c758 + b_c759 + b_c760 + b_c761 + b_c762 + b_c763 + b_c764 + b_c765 + b_c766 + b_c767 - b_c770*m0_BFT1 - b_c773*m0_BFT2 - b_c776*m0_BOT1 - b_c779*m0_BOT2 - b_c782*m0_FuAux - b_c785*m0_HeT - b_c788*m0_OxAux - b_c791*m0_UFT1 - b_c794*m0_UFT2 - b_c797*m0_UOT1 - b_c800*m0_UOT2 - b_c803*m_dry - b_c820 - b_c836 - b_c852 - b_c868 - b_c884 - b_c900 - b_c916 - b_c932 - b_c948 - b_c964 - b_c980 - b_c996 + g_S_x*m0_BFT1 + g_S_x*m0_BFT2 + g_S_x*m0_BOT1 + g_S_x*m0_BOT2 + g_S_x*m0_FuAux + g_S_x*m0_HeT + g_S_x*m0_OxAux + g_S_x*m0_UFT1 + g_S_x*m0_UFT2 + g_S_x*m0_UOT1 + g_S_x*m0_UOT2 + g_S_x*m_dry;
-    blk[421] = F_S_y + b_c1189 + b_c1190 + b_c1191 + b_c1192 + b_c1193 + b_c1194 + b_c1195 + b_c1196 + b_c1197 + b_c1198 + b_c1199 + b_c1200 + b_c1201 + b_c1202 + b_c1203 + b_c1204 + b_c1205 + b_c1206 + b_c1207 + b_c1208 + b_c1209 + b_c1210 + b_c1211 + b_c1212 - b_c1214*m0_BFT1 - b_c1216*m0_BFT2 - b_c1218*m0_BOT1 - b_c1220*m0_BOT2 - b_c1222*m0_FuAux - b_c1224*m0_HeT - b_c1226*m0_OxAux - b_c1228*m0_UFT1 - b_c1230*m0_UFT2 - b_c1232*m0_UOT1 - b_c1234*m0_UOT2 - b_c1236*m_dry - b_c1241 - b_c1246 - b_c1251 - b_c1256 - b_c1261 - b_c1266 - b_c1271 - b_c1276 - b_c1281 - b_c1286 - b_c1291 - b_c1296 - b_c1301 - b_c1306 - b_c1311 - b_c1316 - b_c1321 - b_c1326 - b_c1331 - b_c1336 - b_c1341 - b_c1346 - b_c1351 - b_c1356 + g_S_y*m0_BFT1 + g_S_y*m0_BFT2 + g_S_y*m0_BOT1 + g_S_y*m0_BOT2 + g_S_y*m0_FuAux + g_S_y*m0_HeT + g_S_y*m0_OxAux + g_S_y*m0_UFT1 + g_S_y*m0_UFT2 + g_S_y*m0_UOT1 + g_S_y*m0_UOT2 + g_S_y*m_dry;
-    blk[422] = F_S_z + b_c1357 + b_c1358 + b_c1359 + b_c1360 + b_c1361 + b_c1362 + b_c1363 + b_c1364 + b_c1365 + b_c1366 + b_c1367 + b_c1368 + b_c1369 + b_c1370 + b_c1371 + b_c1372 + b_c1373 + b_c1374 + b_c1375 + b_c1376 + b_c1377 + b_c1378 + b_c1379 + b_c1380 - b_c1381*m0_BFT1 - b_c1382*m0_BFT2 - b_c1383*m0_BOT1 - b_c1384*m0_BOT2 - b_c1385*m0_FuAux - b_c1386*m0_HeT - b_c1387*m0_OxAux - b_c1388*m0_UFT1 - b_c1389*m0_UFT2 - b_c1390*m0_UOT1 - b_c1391*m0_UOT2 - b_c1392*m_dry - b_c1394 - b_c1396 - b_c1398 - b_c1400 - b_c1402 - b_c1404 - b_c1406 - b_c1408 - b_c1410 - b_c1412 - b_c1414 - b_c1416 - b_c1418 - b_c1420 - b_c1422 - b_c1424 - b_c1426 - b_c1428 - b_c1430 - b_c1432 - b_c1434 - b_c1436 - b_c1438 - b_c1440 + g_S_z*m0_BFT1 + g_S_z*m0_BFT2 + g_S_z*m0_BOT1 + g_S_z*m0_BOT2 + g_S_z*m0_FuAux + g_S_z*m0_HeT + g_S_z*m0_OxAux + g_S_z*m0_UFT1 + g_S_z*m0_UFT2 + g_S_z*m0_UOT1 + g_S_z*m0_UOT2 + g_S_z*m_dry;
-    blk[423] = I0_yy_BFT1*b_c1441 + I0_yy_BFT2*b_c1441 + I0_yy_BOT1*b_c1441 + I0_yy_BOT2*b_c1441 + I0_yy_FuAux*b_c1441 + I0_yy_HeT*b_c1441 + I0_yy_OxAux*b_c1441 + I0_yy_UFT1*b_c1441 + I0_yy_UFT2*b_c1441 + I0_yy_UOT1*b_c1441 + I0_yy_UOT2*b_c1441 - I0_zz_BFT1*b_c1441 - I0_zz_BFT2*b_c1441 - I0_zz_BOT1*b_c1441 - I0_zz_BOT2*b_c1441 - I0_zz_FuAux*b_c1441 - I0_zz_HeT*b_c1441 - I0_zz_OxAux*b_c1441 - I0_zz_UFT1*b_c1441 - I0_zz_UFT2*b_c1441 - I0_zz_UOT1*b_c1441 - I0_zz_UOT2*b_c1441 + T_S_x + b_c1*b_c1214 - b_c1*g_S_y + b_c10*b_c1232 - b_c10*g_S_y + b_c102*b_c1310 - b_c102*g_S_y + b_c108*b_c1315 - b_c108*g_S_y + b_c11*b_c1234 - b_c11*g_S_y + b_c114*b_c1320 - b_c114*g_S_y + b_c12*b_c1236 - b_c12*g_S_y + b_c120*b_c1325 - b_c120*g_S_y + b_c1216*b_c2 + b_c1218*b_c3 + b_c1220*b_c4 + b_c1222*b_c5 + b_c1224*b_c6 + b_c1226*b_c7 + b_c1228*b_c8 + b_c1230*b_c9 + b_c1240*b_c18 + b_c1245*b_c24 + b_c1250*b_c30 + b_c1255*b_c36 + b_c126*b_c1330 - b_c126*g_S_y + b_c1260*b_c42 + b_c1265*b_c48 + b_c1270*b_c54 + b_c1275*b_c60 + b_c1280*b_c66 + b_c1285*b_c72 + b_c1290*b_c78 + b_c1295*b_c84 + b_c1300*b_c90 + b_c1305*b_c96 + b_c132*b_c1335 - b_c132*g_S_y + b_c1340*b_c138 + b_c1345*b_c144 + b_c1350*b_c150 + b_c1355*b_c156 - b_c138*g_S_y - b_c1381*b_c158 - b_c1382*b_c159 - b_c1383*b_c160 - b_c1384*b_c161 - b_c1385*b_c162 - b_c1386*b_c163 - b_c1387*b_c164 - b_c1388*b_c165 - b_c1389*b_c166 - b_c1390*b_c167 - b_c1391*b_c168 - b_c1392*b_c169 - b_c1393*b_c175 - b_c1395*b_c180 - b_c1397*b_c185 - b_c1399*b_c191 - b_c1401*b_c196 - b_c1403*b_c201 - b_c1405*b_c207 - b_c1407*b_c212 - b_c1409*b_c217 - b_c1411*b_c223 - b_c1413*b_c228 - b_c1415*b_c233 - b_c1417*b_c239 - b_c1419*b_c244 - b_c1421*b_c249 - b_c1423*b_c255 - b_c1425*b_c260 - b_c1427*b_c265 - b_c1429*b_c271 - b_c1431*b_c276 - b_c1433*b_c281 - b_c1435*b_c287 - b_c1437*b_c292 - b_c1439*b_c297 - b_c144*g_S_y + b_c1442*omega_SN_S_z - b_c1443*omega_SN_S_y - b_c150*g_S_y - b_c156*g_S_y + b_c158*g_S_z + b_c159*g_S_z + b_c160*g_S_z + b_c161*g_S_z + b_c162*g_S_z + b_c163*g_S_z + b_c164*g_S_z + b_c165*g_S_z + b_c166*g_S_z + b_c167*g_S_z + b_c168*g_S_z + b_c169*g_S_z + b_c175*g_S_z - b_c18*g_S_y + b_c180*g_S_z + b_c185*g_S_z + b_c191*g_S_z + b_c196*g_S_z - b_c2*g_S_y + b_c201*g_S_z + b_c207*g_S_z + b_c212*g_S_z + b_c217*g_S_z + b_c223*g_S_z + b_c228*g_S_z + b_c233*g_S_z + b_c239*g_S_z - b_c24*g_S_y + b_c244*g_S_z + b_c249*g_S_z + b_c255*g_S_z + b_c260*g_S_z + b_c265*g_S_z + b_c271*g_S_z + b_c276*g_S_z + b_c281*g_S_z + b_c287*g_S_z + b_c292*g_S_z + b_c297*g_S_z - b_c3*g_S_y - b_c30*g_S_y - b_c36*g_S_y - b_c4*g_S_y - b_c42*g_S_y - b_c48*g_S_y - b_c5*g_S_y - b_c54*g_S_y - b_c6*g_S_y - b_c60*g_S_y - b_c66*g_S_y - b_c7*g_S_y - b_c72*g_S_y - b_c78*g_S_y - b_c8*g_S_y - b_c84*g_S_y - b_c9*g_S_y - b_c90*g_S_y - b_c96*g_S_y;
-    blk[424] = -I0_xx_BFT1*b_c1444 - I0_xx_BFT2*b_c1444 - I0_xx_BOT1*b_c1444 - I0_xx_BOT2*b_c1444 - I0_xx_FuAux*b_c1444 - I0_xx_HeT*b_c1444 - I0_xx_OxAux*b_c1444 - I0_xx_UFT1*b_c1444 - I0_xx_UFT2*b_c1444 - I0_xx_UOT1*b_c1444 - I0_xx_UOT2*b_c1444 + I0_zz_BFT1*b_c1444 + I0_zz_BFT2*b_c1444 + I0_zz_BOT1*b_c1444 + I0_zz_BOT2*b_c1444 + I0_zz_FuAux*b_c1444 + I0_zz_HeT*b_c1444 + I0_zz_OxAux*b_c1444 + I0_zz_UFT1*b_c1444 + I0_zz_UFT2*b_c1444 + I0_zz_UOT1*b_c1444 + I0_zz_UOT2*b_c1444 + T_S_y - b_c1*b_c770 + b_c1*g_S_x - b_c10*b_c797 + b_c10*g_S_x - b_c1011*b_c90 - b_c102*b_c1043 + b_c102*g_S_x - b_c1027*b_c96 - b_c1059*b_c108 - b_c1075*b_c114 + b_c108*g_S_x - b_c1091*b_c120 - b_c11*b_c800 + b_c11*g_S_x - b_c1107*b_c126 - b_c1123*b_c132 - b_c1139*b_c138 + b_c114*g_S_x - b_c1155*b_c144 - b_c1171*b_c150 - b_c1187*b_c156 - b_c12*b_c803 + b_c12*g_S_x + b_c120*g_S_x + b_c126*g_S_x + b_c132*g_S_x + b_c138*g_S_x + b_c1381*b_c301 + b_c1382*b_c303 + b_c1383*b_c305 + b_c1384*b_c307 + b_c1385*b_c309 + b_c1386*b_c311 + b_c1387*b_c313 + b_c1388*b_c315 + b_c1389*b_c317 + b_c1390*b_c319 + b_c1391*b_c321 + b_c1392*b_c299 + b_c1393*b_c325 + b_c1395*b_c329 + b_c1397*b_c333 + b_c1399*b_c337 + b_c1401*b_c341 + b_c1403*b_c345 + b_c1405*b_c349 + b_c1407*b_c353 + b_c1409*b_c357 + b_c1411*b_c361 + b_c1413*b_c365 + b_c1415*b_c369 + b_c1417*b_c373 + b_c1419*b_c377 + b_c1421*b_c381 + b_c1423*b_c385 + b_c1425*b_c389 + b_c1427*b_c393 + b_c1429*b_c397 + b_c1431*b_c401 + b_c1433*b_c405 + b_c1435*b_c409 + b_c1437*b_c413 + b_c1439*b_c417 + b_c144*g_S_x + b_c1443*omega_SN_S_x - b_c1445*omega_SN_S_z + b_c150*g_S_x + b_c156*g_S_x - b_c18*b_c819 + b_c18*g_S_x - b_c2*b_c773 + b_c2*g_S_x - b_c24*b_c835 + b_c24*g_S_x - b_c299*g_S_z - b_c3*b_c776 + b_c3*g_S_x - b_c30*b_c851 + b_c30*g_S_x - b_c301*g_S_z - b_c303*g_S_z - b_c305*g_S_z - b_c307*g_S_z - b_c309*g_S_z - b_c311*g_S_z - b_c313*g_S_z - b_c315*g_S_z - b_c317*g_S_z - b_c319*g_S_z - b_c321*g_S_z - b_c325*g_S_z - b_c329*g_S_z - b_c333*g_S_z - b_c337*g_S_z - b_c341*g_S_z - b_c345*g_S_z - b_c349*g_S_z - b_c353*g_S_z - b_c357*g_S_z - b_c36*b_c867 + b_c36*g_S_x - b_c361*g_S_z - b_c365*g_S_z - b_c369*g_S_z - b_c373*g_S_z - b_c377*g_S_z - b_c381*g_S_z - b_c385*g_S_z - b_c389*g_S_z - b_c393*g_S_z - b_c397*g_S_z - b_c4*b_c779 + b_c4*g_S_x - b_c401*g_S_z - b_c405*g_S_z - b_c409*g_S_z - b_c413*g_S_z - b_c417*g_S_z - b_c42*b_c883 + b_c42*g_S_x - b_c48*b_c899 + b_c48*g_S_x - b_c5*b_c782 + b_c5*g_S_x - b_c54*b_c915 + b_c54*g_S_x - b_c6*b_c785 + b_c6*g_S_x - b_c60*b_c931 + b_c60*g_S_x - b_c66*b_c947 + b_c66*g_S_x - b_c7*b_c788 + b_c7*g_S_x - b_c72*b_c963 + b_c72*g_S_x - b_c78*b_c979 + b_c78*g_S_x - b_c791*b_c8 - b_c794*b_c9 + b_c8*g_S_x - b_c84*b_c995 + b_c84*g_S_x + b_c9*g_S_x + b_c90*g_S_x + b_c96*g_S_x;
-    blk[425] = I0_xx_BFT1*b_c1446 + I0_xx_BFT2*b_c1446 + I0_xx_BOT1*b_c1446 + I0_xx_BOT2*b_c1446 + I0_xx_FuAux*b_c1446 + I0_xx_HeT*b_c1446 + I0_xx_OxAux*b_c1446 + I0_xx_UFT1*b_c1446 + I0_xx_UFT2*b_c1446 + I0_xx_UOT1*b_c1446 + I0_xx_UOT2*b_c1446 - I0_yy_BFT1*b_c1446 - I0_yy_BFT2*b_c1446 - I0_yy_BOT1*b_c1446 - I0_yy_BOT2*b_c1446 - I0_yy_FuAux*b_c1446 - I0_yy_HeT*b_c1446 - I0_yy_OxAux*b_c1446 - I0_yy_UFT1*b_c1446 - I0_yy_UFT2*b_c1446 - I0_yy_UOT1*b_c1446 - I0_yy_UOT2*b_c1446 + T_S_z + b_c1011*b_c239 + b_c1027*b_c244 + b_c1043*b_c249 + b_c1059*b_c255 + b_c1075*b_c260 + b_c1091*b_c265 + b_c1107*b_c271 + b_c1123*b_c276 + b_c1139*b_c281 + b_c1155*b_c287 + b_c1171*b_c292 + b_c1187*b_c297 - b_c1214*b_c301 - b_c1216*b_c303 - b_c1218*b_c305 - b_c1220*b_c307 - b_c1222*b_c309 - b_c1224*b_c311 - b_c1226*b_c313 - b_c1228*b_c315 - b_c1230*b_c317 - b_c1232*b_c319 - b_c1234*b_c321 - b_c1236*b_c299 - b_c1240*b_c325 - b_c1245*b_c329 - b_c1250*b_c333 - b_c1255*b_c337 - b_c1260*b_c341 - b_c1265*b_c345 - b_c1270*b_c349 - b_c1275*b_c353 - b_c1280*b_c357 - b_c1285*b_c361 - b_c1290*b_c365 - b_c1295*b_c369 - b_c1300*b_c373 - b_c1305*b_c377 - b_c1310*b_c381 - b_c1315*b_c385 - b_c1320*b_c389 - b_c1325*b_c393 - b_c1330*b_c397 - b_c1335*b_c401 - b_c1340*b_c405 - b_c1345*b_c409 - b_c1350*b_c413 - b_c1355*b_c417 - b_c1442*omega_SN_S_x + b_c1445*omega_SN_S_y + b_c158*b_c770 - b_c158*g_S_x + b_c159*b_c773 - b_c159*g_S_x + b_c160*b_c776 - b_c160*g_S_x + b_c161*b_c779 - b_c161*g_S_x + b_c162*b_c782 - b_c162*g_S_x + b_c163*b_c785 - b_c163*g_S_x + b_c164*b_c788 - b_c164*g_S_x + b_c165*b_c791 - b_c165*g_S_x + b_c166*b_c794 - b_c166*g_S_x + b_c167*b_c797 - b_c167*g_S_x + b_c168*b_c800 - b_c168*g_S_x + b_c169*b_c803 - b_c169*g_S_x + b_c175*b_c819 - b_c175*g_S_x + b_c180*b_c835 - b_c180*g_S_x + b_c185*b_c851 - b_c185*g_S_x + b_c191*b_c867 - b_c191*g_S_x + b_c196*b_c883 - b_c196*g_S_x + b_c201*b_c899 - b_c201*g_S_x + b_c207*b_c915 - b_c207*g_S_x + b_c212*b_c931 - b_c212*g_S_x + b_c217*b_c947 - b_c217*g_S_x + b_c223*b_c963 - b_c223*g_S_x + b_c228*b_c979 - b_c228*g_S_x + b_c233*b_c995 - b_c233*g_S_x - b_c239*g_S_x - b_c244*g_S_x - b_c249*g_S_x - b_c255*g_S_x - b_c260*g_S_x - b_c265*g_S_x - b_c271*g_S_x - b_c276*g_S_x - b_c281*g_S_x - b_c287*g_S_x - b_c292*g_S_x - b_c297*g_S_x + b_c299*g_S_y + b_c301*g_S_y + b_c303*g_S_y + b_c305*g_S_y + b_c307*g_S_y + b_c309*g_S_y + b_c311*g_S_y + b_c313*g_S_y + b_c315*g_S_y + b_c317*g_S_y + b_c319*g_S_y + b_c321*g_S_y + b_c325*g_S_y + b_c329*g_S_y + b_c333*g_S_y + b_c337*g_S_y + b_c341*g_S_y + b_c345*g_S_y + b_c349*g_S_y + b_c353*g_S_y + b_c357*g_S_y + b_c361*g_S_y + b_c365*g_S_y + b_c369*g_S_y + b_c373*g_S_y + b_c377*g_S_y + b_c381*g_S_y + b_c385*g_S_y + b_c389*g_S_y + b_c393*g_S_y + b_c397*g_S_y + b_c401*g_S_y + b_c405*g_S_y + b_c409*g_S_y + b_c413*g_S_y + b_c417*g_S_y;
+    blk[420] = F_S_x - b_c1012 - b_c1028 - b_c1044 - b_c1060 - b_c1076 - b_c1092 - b_c1108 - b_c1124 - b_c1140 - b_c1156 - b_c1172 - b_c1188 + b_c744 + b_c745 + b_c746 + b_c747 + b_c748 + b_c749 + b_c750 + b_c751 + b_c752 + b_c753 + b_c754 + b_c755 + b_c756 + b_c757 + b_c758 + b_c759 + b_c760 + b_c761 + b_c762 + b_c763 + b_c764 + b_c765 + b_c766 + b_c767 - b_c770*m0_BFT1 - b_c773*m0_BFT2 - b_c776*m0_BOT1 - b_c779*m0_BOT2 - b_c782*m0_HE - b_c785*m0_MMHS - b_c788*m0_MONS - b_c791*m0_UFT1 - b_c794*m0_UFT2 - b_c797*m0_UOT1 - b_c800*m0_UOT2 - b_c803*m_dry - b_c820 - b_c836 - b_c852 - b_c868 - b_c884 - b_c900 - b_c916 - b_c932 - b_c948 - b_c964 - b_c980 - b_c996 + g_S_x*m0_BFT1 + g_S_x*m0_BFT2 + g_S_x*m0_BOT1 + g_S_x*m0_BOT2 + g_S_x*m0_HE + g_S_x*m0_MMHS + g_S_x*m0_MONS + g_S_x*m0_UFT1 + g_S_x*m0_UFT2 + g_S_x*m0_UOT1 + g_S_x*m0_UOT2 + g_S_x*m_dry;
+    blk[421] = F_S_y + b_c1189 + b_c1190 + b_c1191 + b_c1192 + b_c1193 + b_c1194 + b_c1195 + b_c1196 + b_c1197 + b_c1198 + b_c1199 + b_c1200 + b_c1201 + b_c1202 + b_c1203 + b_c1204 + b_c1205 + b_c1206 + b_c1207 + b_c1208 + b_c1209 + b_c1210 + b_c1211 + b_c1212 - b_c1214*m0_BFT1 - b_c1216*m0_BFT2 - b_c1218*m0_BOT1 - b_c1220*m0_BOT2 - b_c1222*m0_HE - b_c1224*m0_MMHS - b_c1226*m0_MONS - b_c1228*m0_UFT1 - b_c1230*m0_UFT2 - b_c1232*m0_UOT1 - b_c1234*m0_UOT2 - b_c1236*m_dry - b_c1241 - b_c1246 - b_c1251 - b_c1256 - b_c1261 - b_c1266 - b_c1271 - b_c1276 - b_c1281 - b_c1286 - b_c1291 - b_c1296 - b_c1301 - b_c1306 - b_c1311 - b_c1316 - b_c1321 - b_c1326 - b_c1331 - b_c1336 - b_c1341 - b_c1346 - b_c1351 - b_c1356 + g_S_y*m0_BFT1 + g_S_y*m0_BFT2 + g_S_y*m0_BOT1 + g_S_y*m0_BOT2 + g_S_y*m0_HE + g_S_y*m0_MMHS + g_S_y*m0_MONS + g_S_y*m0_UFT1 + g_S_y*m0_UFT2 + g_S_y*m0_UOT1 + g_S_y*m0_UOT2 + g_S_y*m_dry;
+    blk[422] = F_S_z + b_c1357 + b_c1358 + b_c1359 + b_c1360 + b_c1361 + b_c1362 + b_c1363 + b_c1364 + b_c1365 + b_c1366 + b_c1367 + b_c1368 + b_c1369 + b_c1370 + b_c1371 + b_c1372 + b_c1373 + b_c1374 + b_c1375 + b_c1376 + b_c1377 + b_c1378 + b_c1379 + b_c1380 - b_c1381*m0_BFT1 - b_c1382*m0_BFT2 - b_c1383*m0_BOT1 - b_c1384*m0_BOT2 - b_c1385*m0_HE - b_c1386*m0_MMHS - b_c1387*m0_MONS - b_c1388*m0_UFT1 - b_c1389*m0_UFT2 - b_c1390*m0_UOT1 - b_c1391*m0_UOT2 - b_c1392*m_dry - b_c1394 - b_c1396 - b_c1398 - b_c1400 - b_c1402 - b_c1404 - b_c1406 - b_c1408 - b_c1410 - b_c1412 - b_c1414 - b_c1416 - b_c1418 - b_c1420 - b_c1422 - b_c1424 - b_c1426 - b_c1428 - b_c1430 - b_c1432 - b_c1434 - b_c1436 - b_c1438 - b_c1440 + g_S_z*m0_BFT1 + g_S_z*m0_BFT2 + g_S_z*m0_BOT1 + g_S_z*m0_BOT2 + g_S_z*m0_HE + g_S_z*m0_MMHS + g_S_z*m0_MONS + g_S_z*m0_UFT1 + g_S_z*m0_UFT2 + g_S_z*m0_UOT1 + g_S_z*m0_UOT2 + g_S_z*m_dry;
+    blk[423] = I0_yy_BFT1*b_c1441 + I0_yy_BFT2*b_c1441 + I0_yy_BOT1*b_c1441 + I0_yy_BOT2*b_c1441 + I0_yy_HE*b_c1441 + I0_yy_MMHS*b_c1441 + I0_yy_MONS*b_c1441 + I0_yy_UFT1*b_c1441 + I0_yy_UFT2*b_c1441 + I0_yy_UOT1*b_c1441 + I0_yy_UOT2*b_c1441 - I0_zz_BFT1*b_c1441 - I0_zz_BFT2*b_c1441 - I0_zz_BOT1*b_c1441 - I0_zz_BOT2*b_c1441 - I0_zz_HE*b_c1441 - I0_zz_MMHS*b_c1441 - I0_zz_MONS*b_c1441 - I0_zz_UFT1*b_c1441 - I0_zz_UFT2*b_c1441 - I0_zz_UOT1*b_c1441 - I0_zz_UOT2*b_c1441 + T_S_x + b_c1*b_c1214 - b_c1*g_S_y + b_c10*b_c1232 - b_c10*g_S_y + b_c102*b_c1310 - b_c102*g_S_y + b_c108*b_c1315 - b_c108*g_S_y + b_c11*b_c1234 - b_c11*g_S_y + b_c114*b_c1320 - b_c114*g_S_y + b_c12*b_c1236 - b_c12*g_S_y + b_c120*b_c1325 - b_c120*g_S_y + b_c1216*b_c2 + b_c1218*b_c3 + b_c1220*b_c4 + b_c1222*b_c5 + b_c1224*b_c6 + b_c1226*b_c7 + b_c1228*b_c8 + b_c1230*b_c9 + b_c1240*b_c18 + b_c1245*b_c24 + b_c1250*b_c30 + b_c1255*b_c36 + b_c126*b_c1330 - b_c126*g_S_y + b_c1260*b_c42 + b_c1265*b_c48 + b_c1270*b_c54 + b_c1275*b_c60 + b_c1280*b_c66 + b_c1285*b_c72 + b_c1290*b_c78 + b_c1295*b_c84 + b_c1300*b_c90 + b_c1305*b_c96 + b_c132*b_c1335 - b_c132*g_S_y + b_c1340*b_c138 + b_c1345*b_c144 + b_c1350*b_c150 + b_c1355*b_c156 - b_c138*g_S_y - b_c1381*b_c158 - b_c1382*b_c159 - b_c1383*b_c160 - b_c1384*b_c161 - b_c1385*b_c162 - b_c1386*b_c163 - b_c1387*b_c164 - b_c1388*b_c165 - b_c1389*b_c166 - b_c1390*b_c167 - b_c1391*b_c168 - b_c1392*b_c169 - b_c1393*b_c175 - b_c1395*b_c180 - b_c1397*b_c185 - b_c1399*b_c191 - b_c1401*b_c196 - b_c1403*b_c201 - b_c1405*b_c207 - b_c1407*b_c212 - b_c1409*b_c217 - b_c1411*b_c223 - b_c1413*b_c228 - b_c1415*b_c233 - b_c1417*b_c239 - b_c1419*b_c244 - b_c1421*b_c249 - b_c1423*b_c255 - b_c1425*b_c260 - b_c1427*b_c265 - b_c1429*b_c271 - b_c1431*b_c276 - b_c1433*b_c281 - b_c1435*b_c287 - b_c1437*b_c292 - b_c1439*b_c297 - b_c144*g_S_y + b_c1442*omega_SN_S_z - b_c1443*omega_SN_S_y - b_c150*g_S_y - b_c156*g_S_y + b_c158*g_S_z + b_c159*g_S_z + b_c160*g_S_z + b_c161*g_S_z + b_c162*g_S_z + b_c163*g_S_z + b_c164*g_S_z + b_c165*g_S_z + b_c166*g_S_z + b_c167*g_S_z + b_c168*g_S_z + b_c169*g_S_z + b_c175*g_S_z - b_c18*g_S_y + b_c180*g_S_z + b_c185*g_S_z + b_c191*g_S_z + b_c196*g_S_z - b_c2*g_S_y + b_c201*g_S_z + b_c207*g_S_z + b_c212*g_S_z + b_c217*g_S_z + b_c223*g_S_z + b_c228*g_S_z + b_c233*g_S_z + b_c239*g_S_z - b_c24*g_S_y + b_c244*g_S_z + b_c249*g_S_z + b_c255*g_S_z + b_c260*g_S_z + b_c265*g_S_z + b_c271*g_S_z + b_c276*g_S_z + b_c281*g_S_z + b_c287*g_S_z + b_c292*g_S_z + b_c297*g_S_z - b_c3*g_S_y - b_c30*g_S_y - b_c36*g_S_y - b_c4*g_S_y - b_c42*g_S_y - b_c48*g_S_y - b_c5*g_S_y - b_c54*g_S_y - b_c6*g_S_y - b_c60*g_S_y - b_c66*g_S_y - b_c7*g_S_y - b_c72*g_S_y - b_c78*g_S_y - b_c8*g_S_y - b_c84*g_S_y - b_c9*g_S_y - b_c90*g_S_y - b_c96*g_S_y;
+    blk[424] = -I0_xx_BFT1*b_c1444 - I0_xx_BFT2*b_c1444 - I0_xx_BOT1*b_c1444 - I0_xx_BOT2*b_c1444 - I0_xx_HE*b_c1444 - I0_xx_MMHS*b_c1444 - I0_xx_MONS*b_c1444 - I0_xx_UFT1*b_c1444 - I0_xx_UFT2*b_c1444 - I0_xx_UOT1*b_c1444 - I0_xx_UOT2*b_c1444 + I0_zz_BFT1*b_c1444 + I0_zz_BFT2*b_c1444 + I0_zz_BOT1*b_c1444 + I0_zz_BOT2*b_c1444 + I0_zz_HE*b_c1444 + I0_zz_MMHS*b_c1444 + I0_zz_MONS*b_c1444 + I0_zz_UFT1*b_c1444 + I0_zz_UFT2*b_c1444 + I0_zz_UOT1*b_c1444 + I0_zz_UOT2*b_c1444 + T_S_y - b_c1*b_c770 + b_c1*g_S_x - b_c10*b_c797 + b_c10*g_S_x - b_c1011*b_c90 - b_c102*b_c1043 + b_c102*g_S_x - b_c1027*b_c96 - b_c1059*b_c108 - b_c1075*b_c114 + b_c108*g_S_x - b_c1091*b_c120 - b_c11*b_c800 + b_c11*g_S_x - b_c1107*b_c126 - b_c1123*b_c132 - b_c1139*b_c138 + b_c114*g_S_x - b_c1155*b_c144 - b_c1171*b_c150 - b_c1187*b_c156 - b_c12*b_c803 + b_c12*g_S_x + b_c120*g_S_x + b_c126*g_S_x + b_c132*g_S_x + b_c138*g_S_x + b_c1381*b_c301 + b_c1382*b_c303 + b_c1383*b_c305 + b_c1384*b_c307 + b_c1385*b_c309 + b_c1386*b_c311 + b_c1387*b_c313 + b_c1388*b_c315 + b_c1389*b_c317 + b_c1390*b_c319 + b_c1391*b_c321 + b_c1392*b_c299 + b_c1393*b_c325 + b_c1395*b_c329 + b_c1397*b_c333 + b_c1399*b_c337 + b_c1401*b_c341 + b_c1403*b_c345 + b_c1405*b_c349 + b_c1407*b_c353 + b_c1409*b_c357 + b_c1411*b_c361 + b_c1413*b_c365 + b_c1415*b_c369 + b_c1417*b_c373 + b_c1419*b_c377 + b_c1421*b_c381 + b_c1423*b_c385 + b_c1425*b_c389 + b_c1427*b_c393 + b_c1429*b_c397 + b_c1431*b_c401 + b_c1433*b_c405 + b_c1435*b_c409 + b_c1437*b_c413 + b_c1439*b_c417 + b_c144*g_S_x + b_c1443*omega_SN_S_x - b_c1445*omega_SN_S_z + b_c150*g_S_x + b_c156*g_S_x - b_c18*b_c819 + b_c18*g_S_x - b_c2*b_c773 + b_c2*g_S_x - b_c24*b_c835 + b_c24*g_S_x - b_c299*g_S_z - b_c3*b_c776 + b_c3*g_S_x - b_c30*b_c851 + b_c30*g_S_x - b_c301*g_S_z - b_c303*g_S_z - b_c305*g_S_z - b_c307*g_S_z - b_c309*g_S_z - b_c311*g_S_z - b_c313*g_S_z - b_c315*g_S_z - b_c317*g_S_z - b_c319*g_S_z - b_c321*g_S_z - b_c325*g_S_z - b_c329*g_S_z - b_c333*g_S_z - b_c337*g_S_z - b_c341*g_S_z - b_c345*g_S_z - b_c349*g_S_z - b_c353*g_S_z - b_c357*g_S_z - b_c36*b_c867 + b_c36*g_S_x - b_c361*g_S_z - b_c365*g_S_z - b_c369*g_S_z - b_c373*g_S_z - b_c377*g_S_z - b_c381*g_S_z - b_c385*g_S_z - b_c389*g_S_z - b_c393*g_S_z - b_c397*g_S_z - b_c4*b_c779 + b_c4*g_S_x - b_c401*g_S_z - b_c405*g_S_z - b_c409*g_S_z - b_c413*g_S_z - b_c417*g_S_z - b_c42*b_c883 + b_c42*g_S_x - b_c48*b_c899 + b_c48*g_S_x - b_c5*b_c782 + b_c5*g_S_x - b_c54*b_c915 + b_c54*g_S_x - b_c6*b_c785 + b_c6*g_S_x - b_c60*b_c931 + b_c60*g_S_x - b_c66*b_c947 + b_c66*g_S_x - b_c7*b_c788 + b_c7*g_S_x - b_c72*b_c963 + b_c72*g_S_x - b_c78*b_c979 + b_c78*g_S_x - b_c791*b_c8 - b_c794*b_c9 + b_c8*g_S_x - b_c84*b_c995 + b_c84*g_S_x + b_c9*g_S_x + b_c90*g_S_x + b_c96*g_S_x;
+    blk[425] = I0_xx_BFT1*b_c1446 + I0_xx_BFT2*b_c1446 + I0_xx_BOT1*b_c1446 + I0_xx_BOT2*b_c1446 + I0_xx_HE*b_c1446 + I0_xx_MMHS*b_c1446 + I0_xx_MONS*b_c1446 + I0_xx_UFT1*b_c1446 + I0_xx_UFT2*b_c1446 + I0_xx_UOT1*b_c1446 + I0_xx_UOT2*b_c1446 - I0_yy_BFT1*b_c1446 - I0_yy_BFT2*b_c1446 - I0_yy_BOT1*b_c1446 - I0_yy_BOT2*b_c1446 - I0_yy_HE*b_c1446 - I0_yy_MMHS*b_c1446 - I0_yy_MONS*b_c1446 - I0_yy_UFT1*b_c1446 - I0_yy_UFT2*b_c1446 - I0_yy_UOT1*b_c1446 - I0_yy_UOT2*b_c1446 + T_S_z + b_c1011*b_c239 + b_c1027*b_c244 + b_c1043*b_c249 + b_c1059*b_c255 + b_c1075*b_c260 + b_c1091*b_c265 + b_c1107*b_c271 + b_c1123*b_c276 + b_c1139*b_c281 + b_c1155*b_c287 + b_c1171*b_c292 + b_c1187*b_c297 - b_c1214*b_c301 - b_c1216*b_c303 - b_c1218*b_c305 - b_c1220*b_c307 - b_c1222*b_c309 - b_c1224*b_c311 - b_c1226*b_c313 - b_c1228*b_c315 - b_c1230*b_c317 - b_c1232*b_c319 - b_c1234*b_c321 - b_c1236*b_c299 - b_c1240*b_c325 - b_c1245*b_c329 - b_c1250*b_c333 - b_c1255*b_c337 - b_c1260*b_c341 - b_c1265*b_c345 - b_c1270*b_c349 - b_c1275*b_c353 - b_c1280*b_c357 - b_c1285*b_c361 - b_c1290*b_c365 - b_c1295*b_c369 - b_c1300*b_c373 - b_c1305*b_c377 - b_c1310*b_c381 - b_c1315*b_c385 - b_c1320*b_c389 - b_c1325*b_c393 - b_c1330*b_c397 - b_c1335*b_c401 - b_c1340*b_c405 - b_c1345*b_c409 - b_c1350*b_c413 - b_c1355*b_c417 - b_c1442*omega_SN_S_x + b_c1445*omega_SN_S_y + b_c158*b_c770 - b_c158*g_S_x + b_c159*b_c773 - b_c159*g_S_x + b_c160*b_c776 - b_c160*g_S_x + b_c161*b_c779 - b_c161*g_S_x + b_c162*b_c782 - b_c162*g_S_x + b_c163*b_c785 - b_c163*g_S_x + b_c164*b_c788 - b_c164*g_S_x + b_c165*b_c791 - b_c165*g_S_x + b_c166*b_c794 - b_c166*g_S_x + b_c167*b_c797 - b_c167*g_S_x + b_c168*b_c800 - b_c168*g_S_x + b_c169*b_c803 - b_c169*g_S_x + b_c175*b_c819 - b_c175*g_S_x + b_c180*b_c835 - b_c180*g_S_x + b_c185*b_c851 - b_c185*g_S_x + b_c191*b_c867 - b_c191*g_S_x + b_c196*b_c883 - b_c196*g_S_x + b_c201*b_c899 - b_c201*g_S_x + b_c207*b_c915 - b_c207*g_S_x + b_c212*b_c931 - b_c212*g_S_x + b_c217*b_c947 - b_c217*g_S_x + b_c223*b_c963 - b_c223*g_S_x + b_c228*b_c979 - b_c228*g_S_x + b_c233*b_c995 - b_c233*g_S_x - b_c239*g_S_x - b_c244*g_S_x - b_c249*g_S_x - b_c255*g_S_x - b_c260*g_S_x - b_c265*g_S_x - b_c271*g_S_x - b_c276*g_S_x - b_c281*g_S_x - b_c287*g_S_x - b_c292*g_S_x - b_c297*g_S_x + b_c299*g_S_y + b_c301*g_S_y + b_c303*g_S_y + b_c305*g_S_y + b_c307*g_S_y + b_c309*g_S_y + b_c311*g_S_y + b_c313*g_S_y + b_c315*g_S_y + b_c317*g_S_y + b_c319*g_S_y + b_c321*g_S_y + b_c325*g_S_y + b_c329*g_S_y + b_c333*g_S_y + b_c337*g_S_y + b_c341*g_S_y + b_c345*g_S_y + b_c349*g_S_y + b_c353*g_S_y + b_c357*g_S_y + b_c361*g_S_y + b_c365*g_S_y + b_c369*g_S_y + b_c373*g_S_y + b_c377*g_S_y + b_c381*g_S_y + b_c385*g_S_y + b_c389*g_S_y + b_c393*g_S_y + b_c397*g_S_y + b_c401*g_S_y + b_c405*g_S_y + b_c409*g_S_y + b_c413*g_S_y + b_c417*g_S_y;
     blk[426] = -b_c1108*b_c124 + b_c124*b_c762 + b_c1375*b_c395 - b_c1430*b_c395 + tau_y_UOT1_1;
     blk[427] = -b_c1108*b_c554 - b_c1207*b_c123 + b_c123*b_c1331 - b_c1375*b_c553 + b_c1430*b_c553 + b_c554*b_c762 + tau_z_UOT1_1;
     blk[428] = -b_c1124*b_c130 + b_c130*b_c763 + b_c1376*b_c399 - b_c1432*b_c399 + tau_y_UOT1_2;
@@ -3584,15 +3584,15 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double rT_BOT2_x = 0.1;
         const double rT_BOT2_y = -0.2;
         const double rT_BOT2_z = -0.95;
-        const double rT_FuAux_x = 0.0;
-        const double rT_FuAux_y = 0.0;
-        const double rT_FuAux_z = 0.0;
-        const double rT_HeT_x = 0.0;
-        const double rT_HeT_y = 0.0;
-        const double rT_HeT_z = 0.0;
-        const double rT_OxAux_x = 0.0;
-        const double rT_OxAux_y = 0.0;
-        const double rT_OxAux_z = 0.0;
+        const double rT_HE_x = 0.0;
+        const double rT_HE_y = 0.0;
+        const double rT_HE_z = 0.0;
+        const double rT_MMHS_x = 0.0;
+        const double rT_MMHS_y = 0.0;
+        const double rT_MMHS_z = 0.0;
+        const double rT_MONS_x = 0.0;
+        const double rT_MONS_y = 0.0;
+        const double rT_MONS_z = 0.0;
         const double rT_UFT1_x = 0.1;
         const double rT_UFT1_y = 0.95;
         const double rT_UFT1_z = 0.2;
@@ -3786,24 +3786,24 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double h_BFT2_3 = p[235];
         const double dl_BFT2_3 = p[236];
         const double dh_BFT2_3 = p[238];
-        const double m0_HeT = p[240];
-        const double h0_HeT = p[241];
-        const double I0_xx_HeT = p[242];
-        const double I0_yy_HeT = p[243];
-        const double I0_zz_HeT = p[244];
-        const double dh0_HeT = p[245];
-        const double m0_OxAux = p[247];
-        const double h0_OxAux = p[248];
-        const double I0_xx_OxAux = p[249];
-        const double I0_yy_OxAux = p[250];
-        const double I0_zz_OxAux = p[251];
-        const double dh0_OxAux = p[252];
-        const double m0_FuAux = p[254];
-        const double h0_FuAux = p[255];
-        const double I0_xx_FuAux = p[256];
-        const double I0_yy_FuAux = p[257];
-        const double I0_zz_FuAux = p[258];
-        const double dh0_FuAux = p[259];
+        const double m0_HE = p[240];
+        const double h0_HE = p[241];
+        const double I0_xx_HE = p[242];
+        const double I0_yy_HE = p[243];
+        const double I0_zz_HE = p[244];
+        const double dh0_HE = p[245];
+        const double m0_MONS = p[247];
+        const double h0_MONS = p[248];
+        const double I0_xx_MONS = p[249];
+        const double I0_yy_MONS = p[250];
+        const double I0_zz_MONS = p[251];
+        const double dh0_MONS = p[252];
+        const double m0_MMHS = p[254];
+        const double h0_MMHS = p[255];
+        const double I0_xx_MMHS = p[256];
+        const double I0_yy_MMHS = p[257];
+        const double I0_zz_MMHS = p[258];
+        const double dh0_MMHS = p[259];
         const double g_N_x = u[6];
         const double g_N_y = u[7];
         const double g_N_z = u[8];
@@ -3938,15 +3938,15 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double g_S_x = C_NS_00*g_N_x + C_NS_10*g_N_y + C_NS_20*g_N_z;
         const double g_S_y = C_NS_01*g_N_x + C_NS_11*g_N_y + C_NS_21*g_N_z;
         const double g_S_z = C_NS_02*g_N_x + C_NS_12*g_N_y + C_NS_22*g_N_z;
-        const double o_c0 = m0_BFT1 + m0_BFT2 + m0_BOT1 + m0_BOT2 + m0_FuAux + m0_HeT + m0_OxAux + m0_UFT1 + m0_UFT2 + m0_UOT1 + m0_UOT2 + m_BFT1_1 + m_BFT1_2 + m_BFT1_3 + m_BFT2_1 + m_BFT2_2 + m_BFT2_3 + m_BOT1_1 + m_BOT1_2 + m_BOT1_3 + m_BOT2_1 + m_BOT2_2 + m_BOT2_3 + m_UFT1_1 + m_UFT1_2 + m_UFT1_3 + m_UFT2_1 + m_UFT2_2 + m_UFT2_3 + m_UOT1_1 + m_UOT1_2 + m_UOT1_3 + m_UOT2_1 + m_UOT2_2 + m_UOT2_3 + m_dry;
+        const double o_c0 = m0_BFT1 + m0_BFT2 + m0_BOT1 + m0_BOT2 + m0_HE + m0_MMHS + m0_MONS + m0_UFT1 + m0_UFT2 + m0_UOT1 + m0_UOT2 + m_BFT1_1 + m_BFT1_2 + m_BFT1_3 + m_BFT2_1 + m_BFT2_2 + m_BFT2_3 + m_BOT1_1 + m_BOT1_2 + m_BOT1_3 + m_BOT2_1 + m_BOT2_2 + m_BOT2_3 + m_UFT1_1 + m_UFT1_2 + m_UFT1_3 + m_UFT2_1 + m_UFT2_2 + m_UFT2_3 + m_UOT1_1 + m_UOT1_2 + m_UOT1_3 + m_UOT2_1 + m_UOT2_2 + m_UOT2_3 + m_dry;
         const double o_c1 = (1.0/(o_c0));
         const double o_c2 = h0_BFT1 + rT_BFT1_x;
         const double o_c3 = h0_BFT2 + rT_BFT2_x;
         const double o_c4 = h0_BOT1 + rT_BOT1_x;
         const double o_c5 = h0_BOT2 + rT_BOT2_x;
-        const double o_c6 = h0_FuAux + rT_FuAux_x;
-        const double o_c7 = h0_HeT + rT_HeT_x;
-        const double o_c8 = h0_OxAux + rT_OxAux_x;
+        const double o_c6 = h0_HE + rT_HE_x;
+        const double o_c7 = h0_MMHS + rT_MMHS_x;
+        const double o_c8 = h0_MONS + rT_MONS_x;
         const double o_c9 = h0_UFT1 + rT_UFT1_x;
         const double o_c10 = h0_UFT2 + rT_UFT2_x;
         const double o_c11 = h0_UOT1 + rT_UOT1_x;
@@ -4071,7 +4071,7 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double o_c130 = l_UOT2_3*o_c129;
         const double o_c131 = o_c128*o_c130;
         const double o_c132 = h_UOT2_3 - o_c131 + rT_UOT2_x;
-        const double o_c133 = m0_BFT1*o_c2 + m0_BFT2*o_c3 + m0_BOT1*o_c4 + m0_BOT2*o_c5 + m0_FuAux*o_c6 + m0_HeT*o_c7 + m0_OxAux*o_c8 + m0_UFT1*o_c9 + m0_UFT2*o_c10 + m0_UOT1*o_c11 + m0_UOT2*o_c12 + m_BFT1_1*o_c17 + m_BFT1_2*o_c22 + m_BFT1_3*o_c27 + m_BFT2_1*o_c32 + m_BFT2_2*o_c37 + m_BFT2_3*o_c42 + m_BOT1_1*o_c47 + m_BOT1_2*o_c52 + m_BOT1_3*o_c57 + m_BOT2_1*o_c62 + m_BOT2_2*o_c67 + m_BOT2_3*o_c72 + m_UFT1_1*o_c77 + m_UFT1_2*o_c82 + m_UFT1_3*o_c87 + m_UFT2_1*o_c92 + m_UFT2_2*o_c97 + m_UFT2_3*o_c102 + m_UOT1_1*o_c107 + m_UOT1_2*o_c112 + m_UOT1_3*o_c117 + m_UOT2_1*o_c122 + m_UOT2_2*o_c127 + m_UOT2_3*o_c132 + m_dry*r_DS_S_x;
+        const double o_c133 = m0_BFT1*o_c2 + m0_BFT2*o_c3 + m0_BOT1*o_c4 + m0_BOT2*o_c5 + m0_HE*o_c6 + m0_MMHS*o_c7 + m0_MONS*o_c8 + m0_UFT1*o_c9 + m0_UFT2*o_c10 + m0_UOT1*o_c11 + m0_UOT2*o_c12 + m_BFT1_1*o_c17 + m_BFT1_2*o_c22 + m_BFT1_3*o_c27 + m_BFT2_1*o_c32 + m_BFT2_2*o_c37 + m_BFT2_3*o_c42 + m_BOT1_1*o_c47 + m_BOT1_2*o_c52 + m_BOT1_3*o_c57 + m_BOT2_1*o_c62 + m_BOT2_2*o_c67 + m_BOT2_3*o_c72 + m_UFT1_1*o_c77 + m_UFT1_2*o_c82 + m_UFT1_3*o_c87 + m_UFT2_1*o_c92 + m_UFT2_2*o_c97 + m_UFT2_3*o_c102 + m_UOT1_1*o_c107 + m_UOT1_2*o_c112 + m_UOT1_3*o_c117 + m_UOT2_1*o_c122 + m_UOT2_2*o_c127 + m_UOT2_3*o_c132 + m_dry*r_DS_S_x;
         const double o_c134 = o_c1*o_c133;
         const double o_c135 = -rT_BFT1_y;
         const double o_c136 = sin(theta_z_BFT1_1);
@@ -4177,7 +4177,7 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double o_c236 = l_UOT2_3*o_c235;
         const double o_c237 = o_c226 + o_c236;
         const double o_c238 = -o_c237;
-        const double o_c239 = m0_BFT1*rT_BFT1_y + m0_BFT2*rT_BFT2_y + m0_BOT1*rT_BOT1_y + m0_BOT2*rT_BOT2_y + m0_FuAux*rT_FuAux_y + m0_HeT*rT_HeT_y + m0_OxAux*rT_OxAux_y + m0_UFT1*rT_UFT1_y + m0_UFT2*rT_UFT2_y + m0_UOT1*rT_UOT1_y + m0_UOT2*rT_UOT2_y + m_BFT1_1*o_c139 + m_BFT1_2*o_c143 + m_BFT1_3*o_c147 + m_BFT2_1*o_c152 + m_BFT2_2*o_c156 + m_BFT2_3*o_c160 + m_BOT1_1*o_c165 + m_BOT1_2*o_c169 + m_BOT1_3*o_c173 + m_BOT2_1*o_c178 + m_BOT2_2*o_c182 + m_BOT2_3*o_c186 + m_UFT1_1*o_c191 + m_UFT1_2*o_c195 + m_UFT1_3*o_c199 + m_UFT2_1*o_c204 + m_UFT2_2*o_c208 + m_UFT2_3*o_c212 + m_UOT1_1*o_c217 + m_UOT1_2*o_c221 + m_UOT1_3*o_c225 + m_UOT2_1*o_c230 + m_UOT2_2*o_c234 + m_UOT2_3*o_c238 + m_dry*r_DS_S_y;
+        const double o_c239 = m0_BFT1*rT_BFT1_y + m0_BFT2*rT_BFT2_y + m0_BOT1*rT_BOT1_y + m0_BOT2*rT_BOT2_y + m0_HE*rT_HE_y + m0_MMHS*rT_MMHS_y + m0_MONS*rT_MONS_y + m0_UFT1*rT_UFT1_y + m0_UFT2*rT_UFT2_y + m0_UOT1*rT_UOT1_y + m0_UOT2*rT_UOT2_y + m_BFT1_1*o_c139 + m_BFT1_2*o_c143 + m_BFT1_3*o_c147 + m_BFT2_1*o_c152 + m_BFT2_2*o_c156 + m_BFT2_3*o_c160 + m_BOT1_1*o_c165 + m_BOT1_2*o_c169 + m_BOT1_3*o_c173 + m_BOT2_1*o_c178 + m_BOT2_2*o_c182 + m_BOT2_3*o_c186 + m_UFT1_1*o_c191 + m_UFT1_2*o_c195 + m_UFT1_3*o_c199 + m_UFT2_1*o_c204 + m_UFT2_2*o_c208 + m_UFT2_3*o_c212 + m_UOT1_1*o_c217 + m_UOT1_2*o_c221 + m_UOT1_3*o_c225 + m_UOT2_1*o_c230 + m_UOT2_2*o_c234 + m_UOT2_3*o_c238 + m_dry*r_DS_S_y;
         const double o_c240 = o_c1*o_c239;
         const double o_c241 = sin(theta_y_BFT1_1);
         const double o_c242 = o_c15*o_c241;
@@ -4251,7 +4251,7 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double o_c310 = sin(theta_y_UOT2_3);
         const double o_c311 = o_c130*o_c310;
         const double o_c312 = o_c311 + rT_UOT2_z;
-        const double o_c313 = m0_BFT1*rT_BFT1_z + m0_BFT2*rT_BFT2_z + m0_BOT1*rT_BOT1_z + m0_BOT2*rT_BOT2_z + m0_FuAux*rT_FuAux_z + m0_HeT*rT_HeT_z + m0_OxAux*rT_OxAux_z + m0_UFT1*rT_UFT1_z + m0_UFT2*rT_UFT2_z + m0_UOT1*rT_UOT1_z + m0_UOT2*rT_UOT2_z + m_BFT1_1*o_c243 + m_BFT1_2*o_c246 + m_BFT1_3*o_c249 + m_BFT2_1*o_c252 + m_BFT2_2*o_c255 + m_BFT2_3*o_c258 + m_BOT1_1*o_c261 + m_BOT1_2*o_c264 + m_BOT1_3*o_c267 + m_BOT2_1*o_c270 + m_BOT2_2*o_c273 + m_BOT2_3*o_c276 + m_UFT1_1*o_c279 + m_UFT1_2*o_c282 + m_UFT1_3*o_c285 + m_UFT2_1*o_c288 + m_UFT2_2*o_c291 + m_UFT2_3*o_c294 + m_UOT1_1*o_c297 + m_UOT1_2*o_c300 + m_UOT1_3*o_c303 + m_UOT2_1*o_c306 + m_UOT2_2*o_c309 + m_UOT2_3*o_c312 + m_dry*r_DS_S_z;
+        const double o_c313 = m0_BFT1*rT_BFT1_z + m0_BFT2*rT_BFT2_z + m0_BOT1*rT_BOT1_z + m0_BOT2*rT_BOT2_z + m0_HE*rT_HE_z + m0_MMHS*rT_MMHS_z + m0_MONS*rT_MONS_z + m0_UFT1*rT_UFT1_z + m0_UFT2*rT_UFT2_z + m0_UOT1*rT_UOT1_z + m0_UOT2*rT_UOT2_z + m_BFT1_1*o_c243 + m_BFT1_2*o_c246 + m_BFT1_3*o_c249 + m_BFT2_1*o_c252 + m_BFT2_2*o_c255 + m_BFT2_3*o_c258 + m_BOT1_1*o_c261 + m_BOT1_2*o_c264 + m_BOT1_3*o_c267 + m_BOT2_1*o_c270 + m_BOT2_2*o_c273 + m_BOT2_3*o_c276 + m_UFT1_1*o_c279 + m_UFT1_2*o_c282 + m_UFT1_3*o_c285 + m_UFT2_1*o_c288 + m_UFT2_2*o_c291 + m_UFT2_3*o_c294 + m_UOT1_1*o_c297 + m_UOT1_2*o_c300 + m_UOT1_3*o_c303 + m_UOT2_1*o_c306 + m_UOT2_2*o_c309 + m_UOT2_3*o_c312 + m_dry*r_DS_S_z;
         const double o_c314 = o_c1*o_c313;
         const double o_c315 = (1.0/2.0)*(omega_SN_S_x*omega_SN_S_x);
         const double o_c316 = (1.0/2.0)*(omega_SN_S_y*omega_SN_S_y);
@@ -4282,20 +4282,20 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double o_c341 = o_c340 - o_c5*omega_SN_S_y + v_SN_S_z;
         const double o_c342 = omega_SN_S_x*rT_BOT2_z;
         const double o_c343 = -o_c342 + o_c5*omega_SN_S_z + v_SN_S_y;
-        const double o_c344 = dh0_FuAux + omega_SN_S_y*rT_FuAux_z - omega_SN_S_z*rT_FuAux_y + v_SN_S_x;
-        const double o_c345 = omega_SN_S_x*rT_FuAux_y;
+        const double o_c344 = dh0_HE + omega_SN_S_y*rT_HE_z - omega_SN_S_z*rT_HE_y + v_SN_S_x;
+        const double o_c345 = omega_SN_S_x*rT_HE_y;
         const double o_c346 = o_c345 - o_c6*omega_SN_S_y + v_SN_S_z;
-        const double o_c347 = omega_SN_S_x*rT_FuAux_z;
+        const double o_c347 = omega_SN_S_x*rT_HE_z;
         const double o_c348 = -o_c347 + o_c6*omega_SN_S_z + v_SN_S_y;
-        const double o_c349 = dh0_HeT + omega_SN_S_y*rT_HeT_z - omega_SN_S_z*rT_HeT_y + v_SN_S_x;
-        const double o_c350 = omega_SN_S_x*rT_HeT_y;
+        const double o_c349 = dh0_MMHS + omega_SN_S_y*rT_MMHS_z - omega_SN_S_z*rT_MMHS_y + v_SN_S_x;
+        const double o_c350 = omega_SN_S_x*rT_MMHS_y;
         const double o_c351 = o_c350 - o_c7*omega_SN_S_y + v_SN_S_z;
-        const double o_c352 = omega_SN_S_x*rT_HeT_z;
+        const double o_c352 = omega_SN_S_x*rT_MMHS_z;
         const double o_c353 = -o_c352 + o_c7*omega_SN_S_z + v_SN_S_y;
-        const double o_c354 = dh0_OxAux + omega_SN_S_y*rT_OxAux_z - omega_SN_S_z*rT_OxAux_y + v_SN_S_x;
-        const double o_c355 = omega_SN_S_x*rT_OxAux_y;
+        const double o_c354 = dh0_MONS + omega_SN_S_y*rT_MONS_z - omega_SN_S_z*rT_MONS_y + v_SN_S_x;
+        const double o_c355 = omega_SN_S_x*rT_MONS_y;
         const double o_c356 = o_c355 - o_c8*omega_SN_S_y + v_SN_S_z;
-        const double o_c357 = omega_SN_S_x*rT_OxAux_z;
+        const double o_c357 = omega_SN_S_x*rT_MONS_z;
         const double o_c358 = -o_c357 + o_c8*omega_SN_S_z + v_SN_S_y;
         const double o_c359 = dh0_UFT1 + omega_SN_S_y*rT_UFT1_z - omega_SN_S_z*rT_UFT1_y + v_SN_S_x;
         const double o_c360 = omega_SN_S_x*rT_UFT1_y;
@@ -4510,9 +4510,9 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double o_c569 = -o_c238*omega_SN_S_z + o_c312*omega_SN_S_y + o_c568 + v_SN_S_x;
         const double o_c570 = dtheta_y_UOT2_3*o_c131 + o_c310*o_c566 - o_c310*o_c567;
         const double o_c571 = -o_c132*omega_SN_S_y + o_c238*omega_SN_S_x + o_c570 + v_SN_S_z;
-        const double o_c572 = m0_BFT1*o_c328 + m0_BFT2*o_c333 + m0_BOT1*o_c338 + m0_BOT2*o_c343 + m0_FuAux*o_c348 + m0_HeT*o_c353 + m0_OxAux*o_c358 + m0_UFT1*o_c363 + m0_UFT2*o_c368 + m0_UOT1*o_c373 + m0_UOT2*o_c378 + m_BFT1_1*o_c381 + m_BFT1_2*o_c389 + m_BFT1_3*o_c397 + m_BFT2_1*o_c405 + m_BFT2_2*o_c413 + m_BFT2_3*o_c421 + m_BOT1_1*o_c429 + m_BOT1_2*o_c437 + m_BOT1_3*o_c445 + m_BOT2_1*o_c453 + m_BOT2_2*o_c461 + m_BOT2_3*o_c469 + m_UFT1_1*o_c477 + m_UFT1_2*o_c485 + m_UFT1_3*o_c493 + m_UFT2_1*o_c501 + m_UFT2_2*o_c509 + m_UFT2_3*o_c517 + m_UOT1_1*o_c525 + m_UOT1_2*o_c533 + m_UOT1_3*o_c541 + m_UOT2_1*o_c549 + m_UOT2_2*o_c557 + m_UOT2_3*o_c565 + m_dry*o_c322;
-        const double o_c573 = m0_BFT1*o_c324 + m0_BFT2*o_c329 + m0_BOT1*o_c334 + m0_BOT2*o_c339 + m0_FuAux*o_c344 + m0_HeT*o_c349 + m0_OxAux*o_c354 + m0_UFT1*o_c359 + m0_UFT2*o_c364 + m0_UOT1*o_c369 + m0_UOT2*o_c374 + m_BFT1_1*o_c385 + m_BFT1_2*o_c393 + m_BFT1_3*o_c401 + m_BFT2_1*o_c409 + m_BFT2_2*o_c417 + m_BFT2_3*o_c425 + m_BOT1_1*o_c433 + m_BOT1_2*o_c441 + m_BOT1_3*o_c449 + m_BOT2_1*o_c457 + m_BOT2_2*o_c465 + m_BOT2_3*o_c473 + m_UFT1_1*o_c481 + m_UFT1_2*o_c489 + m_UFT1_3*o_c497 + m_UFT2_1*o_c505 + m_UFT2_2*o_c513 + m_UFT2_3*o_c521 + m_UOT1_1*o_c529 + m_UOT1_2*o_c537 + m_UOT1_3*o_c545 + m_UOT2_1*o_c553 + m_UOT2_2*o_c561 + m_UOT2_3*o_c569 + m_dry*o_c321;
-        const double o_c574 = m0_BFT1*o_c326 + m0_BFT2*o_c331 + m0_BOT1*o_c336 + m0_BOT2*o_c341 + m0_FuAux*o_c346 + m0_HeT*o_c351 + m0_OxAux*o_c356 + m0_UFT1*o_c361 + m0_UFT2*o_c366 + m0_UOT1*o_c371 + m0_UOT2*o_c376 + m_BFT1_1*o_c387 + m_BFT1_2*o_c395 + m_BFT1_3*o_c403 + m_BFT2_1*o_c411 + m_BFT2_2*o_c419 + m_BFT2_3*o_c427 + m_BOT1_1*o_c435 + m_BOT1_2*o_c443 + m_BOT1_3*o_c451 + m_BOT2_1*o_c459 + m_BOT2_2*o_c467 + m_BOT2_3*o_c475 + m_UFT1_1*o_c483 + m_UFT1_2*o_c491 + m_UFT1_3*o_c499 + m_UFT2_1*o_c507 + m_UFT2_2*o_c515 + m_UFT2_3*o_c523 + m_UOT1_1*o_c531 + m_UOT1_2*o_c539 + m_UOT1_3*o_c547 + m_UOT2_1*o_c555 + m_UOT2_2*o_c563 + m_UOT2_3*o_c571 + m_dry*o_c323;
+        const double o_c572 = m0_BFT1*o_c328 + m0_BFT2*o_c333 + m0_BOT1*o_c338 + m0_BOT2*o_c343 + m0_HE*o_c348 + m0_MMHS*o_c353 + m0_MONS*o_c358 + m0_UFT1*o_c363 + m0_UFT2*o_c368 + m0_UOT1*o_c373 + m0_UOT2*o_c378 + m_BFT1_1*o_c381 + m_BFT1_2*o_c389 + m_BFT1_3*o_c397 + m_BFT2_1*o_c405 + m_BFT2_2*o_c413 + m_BFT2_3*o_c421 + m_BOT1_1*o_c429 + m_BOT1_2*o_c437 + m_BOT1_3*o_c445 + m_BOT2_1*o_c453 + m_BOT2_2*o_c461 + m_BOT2_3*o_c469 + m_UFT1_1*o_c477 + m_UFT1_2*o_c485 + m_UFT1_3*o_c493 + m_UFT2_1*o_c501 + m_UFT2_2*o_c509 + m_UFT2_3*o_c517 + m_UOT1_1*o_c525 + m_UOT1_2*o_c533 + m_UOT1_3*o_c541 + m_UOT2_1*o_c549 + m_UOT2_2*o_c557 + m_UOT2_3*o_c565 + m_dry*o_c322;
+        const double o_c573 = m0_BFT1*o_c324 + m0_BFT2*o_c329 + m0_BOT1*o_c334 + m0_BOT2*o_c339 + m0_HE*o_c344 + m0_MMHS*o_c349 + m0_MONS*o_c354 + m0_UFT1*o_c359 + m0_UFT2*o_c364 + m0_UOT1*o_c369 + m0_UOT2*o_c374 + m_BFT1_1*o_c385 + m_BFT1_2*o_c393 + m_BFT1_3*o_c401 + m_BFT2_1*o_c409 + m_BFT2_2*o_c417 + m_BFT2_3*o_c425 + m_BOT1_1*o_c433 + m_BOT1_2*o_c441 + m_BOT1_3*o_c449 + m_BOT2_1*o_c457 + m_BOT2_2*o_c465 + m_BOT2_3*o_c473 + m_UFT1_1*o_c481 + m_UFT1_2*o_c489 + m_UFT1_3*o_c497 + m_UFT2_1*o_c505 + m_UFT2_2*o_c513 + m_UFT2_3*o_c521 + m_UOT1_1*o_c529 + m_UOT1_2*o_c537 + m_UOT1_3*o_c545 + m_UOT2_1*o_c553 + m_UOT2_2*o_c561 + m_UOT2_3*o_c569 + m_dry*o_c321;
+        const double o_c574 = m0_BFT1*o_c326 + m0_BFT2*o_c331 + m0_BOT1*o_c336 + m0_BOT2*o_c341 + m0_HE*o_c346 + m0_MMHS*o_c351 + m0_MONS*o_c356 + m0_UFT1*o_c361 + m0_UFT2*o_c366 + m0_UOT1*o_c371 + m0_UOT2*o_c376 + m_BFT1_1*o_c387 + m_BFT1_2*o_c395 + m_BFT1_3*o_c403 + m_BFT2_1*o_c411 + m_BFT2_2*o_c419 + m_BFT2_3*o_c427 + m_BOT1_1*o_c435 + m_BOT1_2*o_c443 + m_BOT1_3*o_c451 + m_BOT2_1*o_c459 + m_BOT2_2*o_c467 + m_BOT2_3*o_c475 + m_UFT1_1*o_c483 + m_UFT1_2*o_c491 + m_UFT1_3*o_c499 + m_UFT2_1*o_c507 + m_UFT2_2*o_c515 + m_UFT2_3*o_c523 + m_UOT1_1*o_c531 + m_UOT1_2*o_c539 + m_UOT1_3*o_c547 + m_UOT2_1*o_c555 + m_UOT2_2*o_c563 + m_UOT2_3*o_c571 + m_dry*o_c323;
         const double o_c575 = -o_c240;
         const double o_c576 = o_c575 + rT_BFT1_y;
         const double o_c577 = -o_c314;
@@ -4523,12 +4523,12 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double o_c582 = o_c577 + rT_BOT1_z;
         const double o_c583 = o_c575 + rT_BOT2_y;
         const double o_c584 = o_c577 + rT_BOT2_z;
-        const double o_c585 = o_c575 + rT_FuAux_y;
-        const double o_c586 = o_c577 + rT_FuAux_z;
-        const double o_c587 = o_c575 + rT_HeT_y;
-        const double o_c588 = o_c577 + rT_HeT_z;
-        const double o_c589 = o_c575 + rT_OxAux_y;
-        const double o_c590 = o_c577 + rT_OxAux_z;
+        const double o_c585 = o_c575 + rT_HE_y;
+        const double o_c586 = o_c577 + rT_HE_z;
+        const double o_c587 = o_c575 + rT_MMHS_y;
+        const double o_c588 = o_c577 + rT_MMHS_z;
+        const double o_c589 = o_c575 + rT_MONS_y;
+        const double o_c590 = o_c577 + rT_MONS_z;
         const double o_c591 = o_c575 + rT_UFT1_y;
         const double o_c592 = o_c577 + rT_UFT1_z;
         const double o_c593 = o_c575 + rT_UFT2_y;
@@ -4587,7 +4587,7 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double o_c646 = o_c312 + o_c577;
         const double o_c647 = o_c575 + r_DS_S_y;
         const double o_c648 = o_c577 + r_DS_S_z;
-        const double o_c649 = I0_xx_BFT1*omega_SN_S_x + I0_xx_BFT2*omega_SN_S_x + I0_xx_BOT1*omega_SN_S_x + I0_xx_BOT2*omega_SN_S_x + I0_xx_FuAux*omega_SN_S_x + I0_xx_HeT*omega_SN_S_x + I0_xx_OxAux*omega_SN_S_x + I0_xx_UFT1*omega_SN_S_x + I0_xx_UFT2*omega_SN_S_x + I0_xx_UOT1*omega_SN_S_x + I0_xx_UOT2*omega_SN_S_x + m0_BFT1*(o_c326*o_c576 - o_c328*o_c578) + m0_BFT2*(o_c331*o_c579 - o_c333*o_c580) + m0_BOT1*(o_c336*o_c581 - o_c338*o_c582) + m0_BOT2*(o_c341*o_c583 - o_c343*o_c584) + m0_FuAux*(o_c346*o_c585 - o_c348*o_c586) + m0_HeT*(o_c351*o_c587 - o_c353*o_c588) + m0_OxAux*(o_c356*o_c589 - o_c358*o_c590) + m0_UFT1*(o_c361*o_c591 - o_c363*o_c592) + m0_UFT2*(o_c366*o_c593 - o_c368*o_c594) + m0_UOT1*(o_c371*o_c595 - o_c373*o_c596) + m0_UOT2*(o_c376*o_c597 - o_c378*o_c598) + m_BFT1_1*(-o_c381*o_c600 + o_c387*o_c599) + m_BFT1_2*(-o_c389*o_c602 + o_c395*o_c601) + m_BFT1_3*(-o_c397*o_c604 + o_c403*o_c603) + m_BFT2_1*(-o_c405*o_c606 + o_c411*o_c605) + m_BFT2_2*(-o_c413*o_c608 + o_c419*o_c607) + m_BFT2_3*(-o_c421*o_c610 + o_c427*o_c609) + m_BOT1_1*(-o_c429*o_c612 + o_c435*o_c611) + m_BOT1_2*(-o_c437*o_c614 + o_c443*o_c613) + m_BOT1_3*(-o_c445*o_c616 + o_c451*o_c615) + m_BOT2_1*(-o_c453*o_c618 + o_c459*o_c617) + m_BOT2_2*(-o_c461*o_c620 + o_c467*o_c619) + m_BOT2_3*(-o_c469*o_c622 + o_c475*o_c621) + m_UFT1_1*(-o_c477*o_c624 + o_c483*o_c623) + m_UFT1_2*(-o_c485*o_c626 + o_c491*o_c625) + m_UFT1_3*(-o_c493*o_c628 + o_c499*o_c627) + m_UFT2_1*(-o_c501*o_c630 + o_c507*o_c629) + m_UFT2_2*(-o_c509*o_c632 + o_c515*o_c631) + m_UFT2_3*(-o_c517*o_c634 + o_c523*o_c633) + m_UOT1_1*(-o_c525*o_c636 + o_c531*o_c635) + m_UOT1_2*(-o_c533*o_c638 + o_c539*o_c637) + m_UOT1_3*(-o_c541*o_c640 + o_c547*o_c639) + m_UOT2_1*(-o_c549*o_c642 + o_c555*o_c641) + m_UOT2_2*(-o_c557*o_c644 + o_c563*o_c643) + m_UOT2_3*(-o_c565*o_c646 + o_c571*o_c645) + m_dry*(-o_c322*o_c648 + o_c323*o_c647) + o_c318;
+        const double o_c649 = I0_xx_BFT1*omega_SN_S_x + I0_xx_BFT2*omega_SN_S_x + I0_xx_BOT1*omega_SN_S_x + I0_xx_BOT2*omega_SN_S_x + I0_xx_HE*omega_SN_S_x + I0_xx_MMHS*omega_SN_S_x + I0_xx_MONS*omega_SN_S_x + I0_xx_UFT1*omega_SN_S_x + I0_xx_UFT2*omega_SN_S_x + I0_xx_UOT1*omega_SN_S_x + I0_xx_UOT2*omega_SN_S_x + m0_BFT1*(o_c326*o_c576 - o_c328*o_c578) + m0_BFT2*(o_c331*o_c579 - o_c333*o_c580) + m0_BOT1*(o_c336*o_c581 - o_c338*o_c582) + m0_BOT2*(o_c341*o_c583 - o_c343*o_c584) + m0_HE*(o_c346*o_c585 - o_c348*o_c586) + m0_MMHS*(o_c351*o_c587 - o_c353*o_c588) + m0_MONS*(o_c356*o_c589 - o_c358*o_c590) + m0_UFT1*(o_c361*o_c591 - o_c363*o_c592) + m0_UFT2*(o_c366*o_c593 - o_c368*o_c594) + m0_UOT1*(o_c371*o_c595 - o_c373*o_c596) + m0_UOT2*(o_c376*o_c597 - o_c378*o_c598) + m_BFT1_1*(-o_c381*o_c600 + o_c387*o_c599) + m_BFT1_2*(-o_c389*o_c602 + o_c395*o_c601) + m_BFT1_3*(-o_c397*o_c604 + o_c403*o_c603) + m_BFT2_1*(-o_c405*o_c606 + o_c411*o_c605) + m_BFT2_2*(-o_c413*o_c608 + o_c419*o_c607) + m_BFT2_3*(-o_c421*o_c610 + o_c427*o_c609) + m_BOT1_1*(-o_c429*o_c612 + o_c435*o_c611) + m_BOT1_2*(-o_c437*o_c614 + o_c443*o_c613) + m_BOT1_3*(-o_c445*o_c616 + o_c451*o_c615) + m_BOT2_1*(-o_c453*o_c618 + o_c459*o_c617) + m_BOT2_2*(-o_c461*o_c620 + o_c467*o_c619) + m_BOT2_3*(-o_c469*o_c622 + o_c475*o_c621) + m_UFT1_1*(-o_c477*o_c624 + o_c483*o_c623) + m_UFT1_2*(-o_c485*o_c626 + o_c491*o_c625) + m_UFT1_3*(-o_c493*o_c628 + o_c499*o_c627) + m_UFT2_1*(-o_c501*o_c630 + o_c507*o_c629) + m_UFT2_2*(-o_c509*o_c632 + o_c515*o_c631) + m_UFT2_3*(-o_c517*o_c634 + o_c523*o_c633) + m_UOT1_1*(-o_c525*o_c636 + o_c531*o_c635) + m_UOT1_2*(-o_c533*o_c638 + o_c539*o_c637) + m_UOT1_3*(-o_c541*o_c640 + o_c547*o_c639) + m_UOT2_1*(-o_c549*o_c642 + o_c555*o_c641) + m_UOT2_2*(-o_c557*o_c644 + o_c563*o_c643) + m_UOT2_3*(-o_c565*o_c646 + o_c571*o_c645) + m_dry*(-o_c322*o_c648 + o_c323*o_c647) + o_c318;
         const double o_c650 = -o_c134;
         const double o_c651 = o_c2 + o_c650;
         const double o_c652 = o_c3 + o_c650;
@@ -4625,15 +4625,15 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double o_c684 = o_c127 + o_c650;
         const double o_c685 = o_c132 + o_c650;
         const double o_c686 = o_c650 + r_DS_S_x;
-        const double o_c687 = I0_zz_BFT1*omega_SN_S_z + I0_zz_BFT2*omega_SN_S_z + I0_zz_BOT1*omega_SN_S_z + I0_zz_BOT2*omega_SN_S_z + I0_zz_FuAux*omega_SN_S_z + I0_zz_HeT*omega_SN_S_z + I0_zz_OxAux*omega_SN_S_z + I0_zz_UFT1*omega_SN_S_z + I0_zz_UFT2*omega_SN_S_z + I0_zz_UOT1*omega_SN_S_z + I0_zz_UOT2*omega_SN_S_z + m0_BFT1*(-o_c324*o_c576 + o_c328*o_c651) + m0_BFT2*(-o_c329*o_c579 + o_c333*o_c652) + m0_BOT1*(-o_c334*o_c581 + o_c338*o_c653) + m0_BOT2*(-o_c339*o_c583 + o_c343*o_c654) + m0_FuAux*(-o_c344*o_c585 + o_c348*o_c655) + m0_HeT*(-o_c349*o_c587 + o_c353*o_c656) + m0_OxAux*(-o_c354*o_c589 + o_c358*o_c657) + m0_UFT1*(-o_c359*o_c591 + o_c363*o_c658) + m0_UFT2*(-o_c364*o_c593 + o_c368*o_c659) + m0_UOT1*(-o_c369*o_c595 + o_c373*o_c660) + m0_UOT2*(-o_c374*o_c597 + o_c378*o_c661) + m_BFT1_1*(o_c381*o_c662 - o_c385*o_c599) + m_BFT1_2*(o_c389*o_c663 - o_c393*o_c601) + m_BFT1_3*(o_c397*o_c664 - o_c401*o_c603) + m_BFT2_1*(o_c405*o_c665 - o_c409*o_c605) + m_BFT2_2*(o_c413*o_c666 - o_c417*o_c607) + m_BFT2_3*(o_c421*o_c667 - o_c425*o_c609) + m_BOT1_1*(o_c429*o_c668 - o_c433*o_c611) + m_BOT1_2*(o_c437*o_c669 - o_c441*o_c613) + m_BOT1_3*(o_c445*o_c670 - o_c449*o_c615) + m_BOT2_1*(o_c453*o_c671 - o_c457*o_c617) + m_BOT2_2*(o_c461*o_c672 - o_c465*o_c619) + m_BOT2_3*(o_c469*o_c673 - o_c473*o_c621) + m_UFT1_1*(o_c477*o_c674 - o_c481*o_c623) + m_UFT1_2*(o_c485*o_c675 - o_c489*o_c625) + m_UFT1_3*(o_c493*o_c676 - o_c497*o_c627) + m_UFT2_1*(o_c501*o_c677 - o_c505*o_c629) + m_UFT2_2*(o_c509*o_c678 - o_c513*o_c631) + m_UFT2_3*(o_c517*o_c679 - o_c521*o_c633) + m_UOT1_1*(o_c525*o_c680 - o_c529*o_c635) + m_UOT1_2*(o_c533*o_c681 - o_c537*o_c637) + m_UOT1_3*(o_c541*o_c682 - o_c545*o_c639) + m_UOT2_1*(o_c549*o_c683 - o_c553*o_c641) + m_UOT2_2*(o_c557*o_c684 - o_c561*o_c643) + m_UOT2_3*(o_c565*o_c685 - o_c569*o_c645) + m_dry*(-o_c321*o_c647 + o_c322*o_c686) + o_c320;
-        const double o_c688 = I0_yy_BFT1*omega_SN_S_y + I0_yy_BFT2*omega_SN_S_y + I0_yy_BOT1*omega_SN_S_y + I0_yy_BOT2*omega_SN_S_y + I0_yy_FuAux*omega_SN_S_y + I0_yy_HeT*omega_SN_S_y + I0_yy_OxAux*omega_SN_S_y + I0_yy_UFT1*omega_SN_S_y + I0_yy_UFT2*omega_SN_S_y + I0_yy_UOT1*omega_SN_S_y + I0_yy_UOT2*omega_SN_S_y + m0_BFT1*(o_c324*o_c578 - o_c326*o_c651) + m0_BFT2*(o_c329*o_c580 - o_c331*o_c652) + m0_BOT1*(o_c334*o_c582 - o_c336*o_c653) + m0_BOT2*(o_c339*o_c584 - o_c341*o_c654) + m0_FuAux*(o_c344*o_c586 - o_c346*o_c655) + m0_HeT*(o_c349*o_c588 - o_c351*o_c656) + m0_OxAux*(o_c354*o_c590 - o_c356*o_c657) + m0_UFT1*(o_c359*o_c592 - o_c361*o_c658) + m0_UFT2*(o_c364*o_c594 - o_c366*o_c659) + m0_UOT1*(o_c369*o_c596 - o_c371*o_c660) + m0_UOT2*(o_c374*o_c598 - o_c376*o_c661) + m_BFT1_1*(o_c385*o_c600 - o_c387*o_c662) + m_BFT1_2*(o_c393*o_c602 - o_c395*o_c663) + m_BFT1_3*(o_c401*o_c604 - o_c403*o_c664) + m_BFT2_1*(o_c409*o_c606 - o_c411*o_c665) + m_BFT2_2*(o_c417*o_c608 - o_c419*o_c666) + m_BFT2_3*(o_c425*o_c610 - o_c427*o_c667) + m_BOT1_1*(o_c433*o_c612 - o_c435*o_c668) + m_BOT1_2*(o_c441*o_c614 - o_c443*o_c669) + m_BOT1_3*(o_c449*o_c616 - o_c451*o_c670) + m_BOT2_1*(o_c457*o_c618 - o_c459*o_c671) + m_BOT2_2*(o_c465*o_c620 - o_c467*o_c672) + m_BOT2_3*(o_c473*o_c622 - o_c475*o_c673) + m_UFT1_1*(o_c481*o_c624 - o_c483*o_c674) + m_UFT1_2*(o_c489*o_c626 - o_c491*o_c675) + m_UFT1_3*(o_c497*o_c628 - o_c499*o_c676) + m_UFT2_1*(o_c505*o_c630 - o_c507*o_c677) + m_UFT2_2*(o_c513*o_c632 - o_c515*o_c678) + m_UFT2_3*(o_c521*o_c634 - o_c523*o_c679) + m_UOT1_1*(o_c529*o_c636 - o_c531*o_c680) + m_UOT1_2*(o_c537*o_c638 - o_c539*o_c681) + m_UOT1_3*(o_c545*o_c640 - o_c547*o_c682) + m_UOT2_1*(o_c553*o_c642 - o_c555*o_c683) + m_UOT2_2*(o_c561*o_c644 - o_c563*o_c684) + m_UOT2_3*(o_c569*o_c646 - o_c571*o_c685) + m_dry*(o_c321*o_c648 - o_c323*o_c686) + o_c319;
+        const double o_c687 = I0_zz_BFT1*omega_SN_S_z + I0_zz_BFT2*omega_SN_S_z + I0_zz_BOT1*omega_SN_S_z + I0_zz_BOT2*omega_SN_S_z + I0_zz_HE*omega_SN_S_z + I0_zz_MMHS*omega_SN_S_z + I0_zz_MONS*omega_SN_S_z + I0_zz_UFT1*omega_SN_S_z + I0_zz_UFT2*omega_SN_S_z + I0_zz_UOT1*omega_SN_S_z + I0_zz_UOT2*omega_SN_S_z + m0_BFT1*(-o_c324*o_c576 + o_c328*o_c651) + m0_BFT2*(-o_c329*o_c579 + o_c333*o_c652) + m0_BOT1*(-o_c334*o_c581 + o_c338*o_c653) + m0_BOT2*(-o_c339*o_c583 + o_c343*o_c654) + m0_HE*(-o_c344*o_c585 + o_c348*o_c655) + m0_MMHS*(-o_c349*o_c587 + o_c353*o_c656) + m0_MONS*(-o_c354*o_c589 + o_c358*o_c657) + m0_UFT1*(-o_c359*o_c591 + o_c363*o_c658) + m0_UFT2*(-o_c364*o_c593 + o_c368*o_c659) + m0_UOT1*(-o_c369*o_c595 + o_c373*o_c660) + m0_UOT2*(-o_c374*o_c597 + o_c378*o_c661) + m_BFT1_1*(o_c381*o_c662 - o_c385*o_c599) + m_BFT1_2*(o_c389*o_c663 - o_c393*o_c601) + m_BFT1_3*(o_c397*o_c664 - o_c401*o_c603) + m_BFT2_1*(o_c405*o_c665 - o_c409*o_c605) + m_BFT2_2*(o_c413*o_c666 - o_c417*o_c607) + m_BFT2_3*(o_c421*o_c667 - o_c425*o_c609) + m_BOT1_1*(o_c429*o_c668 - o_c433*o_c611) + m_BOT1_2*(o_c437*o_c669 - o_c441*o_c613) + m_BOT1_3*(o_c445*o_c670 - o_c449*o_c615) + m_BOT2_1*(o_c453*o_c671 - o_c457*o_c617) + m_BOT2_2*(o_c461*o_c672 - o_c465*o_c619) + m_BOT2_3*(o_c469*o_c673 - o_c473*o_c621) + m_UFT1_1*(o_c477*o_c674 - o_c481*o_c623) + m_UFT1_2*(o_c485*o_c675 - o_c489*o_c625) + m_UFT1_3*(o_c493*o_c676 - o_c497*o_c627) + m_UFT2_1*(o_c501*o_c677 - o_c505*o_c629) + m_UFT2_2*(o_c509*o_c678 - o_c513*o_c631) + m_UFT2_3*(o_c517*o_c679 - o_c521*o_c633) + m_UOT1_1*(o_c525*o_c680 - o_c529*o_c635) + m_UOT1_2*(o_c533*o_c681 - o_c537*o_c637) + m_UOT1_3*(o_c541*o_c682 - o_c545*o_c639) + m_UOT2_1*(o_c549*o_c683 - o_c553*o_c641) + m_UOT2_2*(o_c557*o_c684 - o_c561*o_c643) + m_UOT2_3*(o_c565*o_c685 - o_c569*o_c645) + m_dry*(-o_c321*o_c647 + o_c322*o_c686) + o_c320;
+        const double o_c688 = I0_yy_BFT1*omega_SN_S_y + I0_yy_BFT2*omega_SN_S_y + I0_yy_BOT1*omega_SN_S_y + I0_yy_BOT2*omega_SN_S_y + I0_yy_HE*omega_SN_S_y + I0_yy_MMHS*omega_SN_S_y + I0_yy_MONS*omega_SN_S_y + I0_yy_UFT1*omega_SN_S_y + I0_yy_UFT2*omega_SN_S_y + I0_yy_UOT1*omega_SN_S_y + I0_yy_UOT2*omega_SN_S_y + m0_BFT1*(o_c324*o_c578 - o_c326*o_c651) + m0_BFT2*(o_c329*o_c580 - o_c331*o_c652) + m0_BOT1*(o_c334*o_c582 - o_c336*o_c653) + m0_BOT2*(o_c339*o_c584 - o_c341*o_c654) + m0_HE*(o_c344*o_c586 - o_c346*o_c655) + m0_MMHS*(o_c349*o_c588 - o_c351*o_c656) + m0_MONS*(o_c354*o_c590 - o_c356*o_c657) + m0_UFT1*(o_c359*o_c592 - o_c361*o_c658) + m0_UFT2*(o_c364*o_c594 - o_c366*o_c659) + m0_UOT1*(o_c369*o_c596 - o_c371*o_c660) + m0_UOT2*(o_c374*o_c598 - o_c376*o_c661) + m_BFT1_1*(o_c385*o_c600 - o_c387*o_c662) + m_BFT1_2*(o_c393*o_c602 - o_c395*o_c663) + m_BFT1_3*(o_c401*o_c604 - o_c403*o_c664) + m_BFT2_1*(o_c409*o_c606 - o_c411*o_c665) + m_BFT2_2*(o_c417*o_c608 - o_c419*o_c666) + m_BFT2_3*(o_c425*o_c610 - o_c427*o_c667) + m_BOT1_1*(o_c433*o_c612 - o_c435*o_c668) + m_BOT1_2*(o_c441*o_c614 - o_c443*o_c669) + m_BOT1_3*(o_c449*o_c616 - o_c451*o_c670) + m_BOT2_1*(o_c457*o_c618 - o_c459*o_c671) + m_BOT2_2*(o_c465*o_c620 - o_c467*o_c672) + m_BOT2_3*(o_c473*o_c622 - o_c475*o_c673) + m_UFT1_1*(o_c481*o_c624 - o_c483*o_c674) + m_UFT1_2*(o_c489*o_c626 - o_c491*o_c675) + m_UFT1_3*(o_c497*o_c628 - o_c499*o_c676) + m_UFT2_1*(o_c505*o_c630 - o_c507*o_c677) + m_UFT2_2*(o_c513*o_c632 - o_c515*o_c678) + m_UFT2_3*(o_c521*o_c634 - o_c523*o_c679) + m_UOT1_1*(o_c529*o_c636 - o_c531*o_c680) + m_UOT1_2*(o_c537*o_c638 - o_c539*o_c681) + m_UOT1_3*(o_c545*o_c640 - o_c547*o_c682) + m_UOT2_1*(o_c553*o_c642 - o_c555*o_c683) + m_UOT2_2*(o_c561*o_c644 - o_c563*o_c684) + m_UOT2_3*(o_c569*o_c646 - o_c571*o_c685) + m_dry*(o_c321*o_c648 - o_c323*o_c686) + o_c319;
         const double o_c689 = dv_SN_S_x - g_S_x + omega_SN_S_y*v_SN_S_z - omega_SN_S_z*v_SN_S_y;
 
         y[0] = o_c0;
         y[1] = o_c134;
         y[2] = o_c240;
         y[3] = o_c314;
-        y[4] = I0_xx_BFT1*o_c315 + I0_xx_BFT2*o_c315 + I0_xx_BOT1*o_c315 + I0_xx_BOT2*o_c315 + I0_xx_FuAux*o_c315 + I0_xx_HeT*o_c315 + I0_xx_OxAux*o_c315 + I0_xx_UFT1*o_c315 + I0_xx_UFT2*o_c315 + I0_xx_UOT1*o_c315 + I0_xx_UOT2*o_c315 + I0_yy_BFT1*o_c316 + I0_yy_BFT2*o_c316 + I0_yy_BOT1*o_c316 + I0_yy_BOT2*o_c316 + I0_yy_FuAux*o_c316 + I0_yy_HeT*o_c316 + I0_yy_OxAux*o_c316 + I0_yy_UFT1*o_c316 + I0_yy_UFT2*o_c316 + I0_yy_UOT1*o_c316 + I0_yy_UOT2*o_c316 + I0_zz_BFT1*o_c317 + I0_zz_BFT2*o_c317 + I0_zz_BOT1*o_c317 + I0_zz_BOT2*o_c317 + I0_zz_FuAux*o_c317 + I0_zz_HeT*o_c317 + I0_zz_OxAux*o_c317 + I0_zz_UFT1*o_c317 + I0_zz_UFT2*o_c317 + I0_zz_UOT1*o_c317 + I0_zz_UOT2*o_c317 + (1.0/2.0)*m0_BFT1*((o_c324*o_c324) + (o_c326*o_c326) + (o_c328*o_c328)) + (1.0/2.0)*m0_BFT2*((o_c329*o_c329) + (o_c331*o_c331) + (o_c333*o_c333)) + (1.0/2.0)*m0_BOT1*((o_c334*o_c334) + (o_c336*o_c336) + (o_c338*o_c338)) + (1.0/2.0)*m0_BOT2*((o_c339*o_c339) + (o_c341*o_c341) + (o_c343*o_c343)) + (1.0/2.0)*m0_FuAux*((o_c344*o_c344) + (o_c346*o_c346) + (o_c348*o_c348)) + (1.0/2.0)*m0_HeT*((o_c349*o_c349) + (o_c351*o_c351) + (o_c353*o_c353)) + (1.0/2.0)*m0_OxAux*((o_c354*o_c354) + (o_c356*o_c356) + (o_c358*o_c358)) + (1.0/2.0)*m0_UFT1*((o_c359*o_c359) + (o_c361*o_c361) + (o_c363*o_c363)) + (1.0/2.0)*m0_UFT2*((o_c364*o_c364) + (o_c366*o_c366) + (o_c368*o_c368)) + (1.0/2.0)*m0_UOT1*((o_c369*o_c369) + (o_c371*o_c371) + (o_c373*o_c373)) + (1.0/2.0)*m0_UOT2*((o_c374*o_c374) + (o_c376*o_c376) + (o_c378*o_c378)) + (1.0/2.0)*m_BFT1_1*((o_c381*o_c381) + (o_c385*o_c385) + (o_c387*o_c387)) + (1.0/2.0)*m_BFT1_2*((o_c389*o_c389) + (o_c393*o_c393) + (o_c395*o_c395)) + (1.0/2.0)*m_BFT1_3*((o_c397*o_c397) + (o_c401*o_c401) + (o_c403*o_c403)) + (1.0/2.0)*m_BFT2_1*((o_c405*o_c405) + (o_c409*o_c409) + (o_c411*o_c411)) + (1.0/2.0)*m_BFT2_2*((o_c413*o_c413) + (o_c417*o_c417) + (o_c419*o_c419)) + (1.0/2.0)*m_BFT2_3*((o_c421*o_c421) + (o_c425*o_c425) + (o_c427*o_c427)) + (1.0/2.0)*m_BOT1_1*((o_c429*o_c429) + (o_c433*o_c433) + (o_c435*o_c435)) + (1.0/2.0)*m_BOT1_2*((o_c437*o_c437) + (o_c441*o_c441) + (o_c443*o_c443)) + (1.0/2.0)*m_BOT1_3*((o_c445*o_c445) + (o_c449*o_c449) + (o_c451*o_c451)) + (1.0/2.0)*m_BOT2_1*((o_c453*o_c453) + (o_c457*o_c457) + (o_c459*o_c459)) + (1.0/2.0)*m_BOT2_2*((o_c461*o_c461) + (o_c465*o_c465) + (o_c467*o_c467)) + (1.0/2.0)*m_BOT2_3*((o_c469*o_c469) + (o_c473*o_c473) + (o_c475*o_c475)) + (1.0/2.0)*m_UFT1_1*((o_c477*o_c477) + (o_c481*o_c481) + (o_c483*o_c483)) + (1.0/2.0)*m_UFT1_2*((o_c485*o_c485) + (o_c489*o_c489) + (o_c491*o_c491)) + (1.0/2.0)*m_UFT1_3*((o_c493*o_c493) + (o_c497*o_c497) + (o_c499*o_c499)) + (1.0/2.0)*m_UFT2_1*((o_c501*o_c501) + (o_c505*o_c505) + (o_c507*o_c507)) + (1.0/2.0)*m_UFT2_2*((o_c509*o_c509) + (o_c513*o_c513) + (o_c515*o_c515)) + (1.0/2.0)*m_UFT2_3*((o_c517*o_c517) + (o_c521*o_c521) + (o_c523*o_c523)) + (1.0/2.0)*m_UOT1_1*((o_c525*o_c525) + (o_c529*o_c529) + (o_c531*o_c531)) + (1.0/2.0)*m_UOT1_2*((o_c533*o_c533) + (o_c537*o_c537) + (o_c539*o_c539)) + (1.0/2.0)*m_UOT1_3*((o_c541*o_c541) + (o_c545*o_c545) + (o_c547*o_c547)) + (1.0/2.0)*m_UOT2_1*((o_c549*o_c549) + (o_c553*o_c553) + (o_c555*o_c555)) + (1.0/2.0)*m_UOT2_2*((o_c557*o_c557) + (o_c561*o_c561) + (o_c563*o_c563)) + (1.0/2.0)*m_UOT2_3*((o_c565*o_c565) + (o_c569*o_c569) + (o_c571*o_c571)) + (1.0/2.0)*m_dry*((o_c321*o_c321) + (o_c322*o_c322) + (o_c323*o_c323)) + (1.0/2.0)*o_c318*omega_SN_S_x + (1.0/2.0)*o_c319*omega_SN_S_y + (1.0/2.0)*o_c320*omega_SN_S_z;
+        y[4] = I0_xx_BFT1*o_c315 + I0_xx_BFT2*o_c315 + I0_xx_BOT1*o_c315 + I0_xx_BOT2*o_c315 + I0_xx_HE*o_c315 + I0_xx_MMHS*o_c315 + I0_xx_MONS*o_c315 + I0_xx_UFT1*o_c315 + I0_xx_UFT2*o_c315 + I0_xx_UOT1*o_c315 + I0_xx_UOT2*o_c315 + I0_yy_BFT1*o_c316 + I0_yy_BFT2*o_c316 + I0_yy_BOT1*o_c316 + I0_yy_BOT2*o_c316 + I0_yy_HE*o_c316 + I0_yy_MMHS*o_c316 + I0_yy_MONS*o_c316 + I0_yy_UFT1*o_c316 + I0_yy_UFT2*o_c316 + I0_yy_UOT1*o_c316 + I0_yy_UOT2*o_c316 + I0_zz_BFT1*o_c317 + I0_zz_BFT2*o_c317 + I0_zz_BOT1*o_c317 + I0_zz_BOT2*o_c317 + I0_zz_HE*o_c317 + I0_zz_MMHS*o_c317 + I0_zz_MONS*o_c317 + I0_zz_UFT1*o_c317 + I0_zz_UFT2*o_c317 + I0_zz_UOT1*o_c317 + I0_zz_UOT2*o_c317 + (1.0/2.0)*m0_BFT1*((o_c324*o_c324) + (o_c326*o_c326) + (o_c328*o_c328)) + (1.0/2.0)*m0_BFT2*((o_c329*o_c329) + (o_c331*o_c331) + (o_c333*o_c333)) + (1.0/2.0)*m0_BOT1*((o_c334*o_c334) + (o_c336*o_c336) + (o_c338*o_c338)) + (1.0/2.0)*m0_BOT2*((o_c339*o_c339) + (o_c341*o_c341) + (o_c343*o_c343)) + (1.0/2.0)*m0_HE*((o_c344*o_c344) + (o_c346*o_c346) + (o_c348*o_c348)) + (1.0/2.0)*m0_MMHS*((o_c349*o_c349) + (o_c351*o_c351) + (o_c353*o_c353)) + (1.0/2.0)*m0_MONS*((o_c354*o_c354) + (o_c356*o_c356) + (o_c358*o_c358)) + (1.0/2.0)*m0_UFT1*((o_c359*o_c359) + (o_c361*o_c361) + (o_c363*o_c363)) + (1.0/2.0)*m0_UFT2*((o_c364*o_c364) + (o_c366*o_c366) + (o_c368*o_c368)) + (1.0/2.0)*m0_UOT1*((o_c369*o_c369) + (o_c371*o_c371) + (o_c373*o_c373)) + (1.0/2.0)*m0_UOT2*((o_c374*o_c374) + (o_c376*o_c376) + (o_c378*o_c378)) + (1.0/2.0)*m_BFT1_1*((o_c381*o_c381) + (o_c385*o_c385) + (o_c387*o_c387)) + (1.0/2.0)*m_BFT1_2*((o_c389*o_c389) + (o_c393*o_c393) + (o_c395*o_c395)) + (1.0/2.0)*m_BFT1_3*((o_c397*o_c397) + (o_c401*o_c401) + (o_c403*o_c403)) + (1.0/2.0)*m_BFT2_1*((o_c405*o_c405) + (o_c409*o_c409) + (o_c411*o_c411)) + (1.0/2.0)*m_BFT2_2*((o_c413*o_c413) + (o_c417*o_c417) + (o_c419*o_c419)) + (1.0/2.0)*m_BFT2_3*((o_c421*o_c421) + (o_c425*o_c425) + (o_c427*o_c427)) + (1.0/2.0)*m_BOT1_1*((o_c429*o_c429) + (o_c433*o_c433) + (o_c435*o_c435)) + (1.0/2.0)*m_BOT1_2*((o_c437*o_c437) + (o_c441*o_c441) + (o_c443*o_c443)) + (1.0/2.0)*m_BOT1_3*((o_c445*o_c445) + (o_c449*o_c449) + (o_c451*o_c451)) + (1.0/2.0)*m_BOT2_1*((o_c453*o_c453) + (o_c457*o_c457) + (o_c459*o_c459)) + (1.0/2.0)*m_BOT2_2*((o_c461*o_c461) + (o_c465*o_c465) + (o_c467*o_c467)) + (1.0/2.0)*m_BOT2_3*((o_c469*o_c469) + (o_c473*o_c473) + (o_c475*o_c475)) + (1.0/2.0)*m_UFT1_1*((o_c477*o_c477) + (o_c481*o_c481) + (o_c483*o_c483)) + (1.0/2.0)*m_UFT1_2*((o_c485*o_c485) + (o_c489*o_c489) + (o_c491*o_c491)) + (1.0/2.0)*m_UFT1_3*((o_c493*o_c493) + (o_c497*o_c497) + (o_c499*o_c499)) + (1.0/2.0)*m_UFT2_1*((o_c501*o_c501) + (o_c505*o_c505) + (o_c507*o_c507)) + (1.0/2.0)*m_UFT2_2*((o_c509*o_c509) + (o_c513*o_c513) + (o_c515*o_c515)) + (1.0/2.0)*m_UFT2_3*((o_c517*o_c517) + (o_c521*o_c521) + (o_c523*o_c523)) + (1.0/2.0)*m_UOT1_1*((o_c525*o_c525) + (o_c529*o_c529) + (o_c531*o_c531)) + (1.0/2.0)*m_UOT1_2*((o_c533*o_c533) + (o_c537*o_c537) + (o_c539*o_c539)) + (1.0/2.0)*m_UOT1_3*((o_c541*o_c541) + (o_c545*o_c545) + (o_c547*o_c547)) + (1.0/2.0)*m_UOT2_1*((o_c549*o_c549) + (o_c553*o_c553) + (o_c555*o_c555)) + (1.0/2.0)*m_UOT2_2*((o_c557*o_c557) + (o_c561*o_c561) + (o_c563*o_c563)) + (1.0/2.0)*m_UOT2_3*((o_c565*o_c565) + (o_c569*o_c569) + (o_c571*o_c571)) + (1.0/2.0)*m_dry*((o_c321*o_c321) + (o_c322*o_c322) + (o_c323*o_c323)) + (1.0/2.0)*o_c318*omega_SN_S_x + (1.0/2.0)*o_c319*omega_SN_S_y + (1.0/2.0)*o_c320*omega_SN_S_z;
         y[5] = -g_S_x*o_c133 - g_S_y*o_c239 - g_S_z*o_c313 - o_c0*(r_SN_N_x*(C_NS_00*g_S_x + C_NS_01*g_S_y + C_NS_02*g_S_z) + r_SN_N_y*(C_NS_10*g_S_x + C_NS_11*g_S_y + C_NS_12*g_S_z) + r_SN_N_z*(C_NS_20*g_S_x + C_NS_21*g_S_y + C_NS_22*g_S_z));
         y[6] = C_NS_00*o_c573 + C_NS_01*o_c572 + C_NS_02*o_c574;
         y[7] = C_NS_10*o_c573 + C_NS_11*o_c572 + C_NS_12*o_c574;
@@ -4655,9 +4655,9 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         y[23] = domega_SN_S_y*rT_BFT1_z - domega_SN_S_z*rT_BFT1_y + o_c689 + omega_SN_S_y*(o_c325 - omega_SN_S_y*rT_BFT1_x) - omega_SN_S_z*(-o_c327 + omega_SN_S_z*rT_BFT1_x);
         y[24] = domega_SN_S_y*rT_UFT2_z - domega_SN_S_z*rT_UFT2_y + o_c689 + omega_SN_S_y*(o_c365 - omega_SN_S_y*rT_UFT2_x) - omega_SN_S_z*(-o_c367 + omega_SN_S_z*rT_UFT2_x);
         y[25] = domega_SN_S_y*rT_BFT2_z - domega_SN_S_z*rT_BFT2_y + o_c689 + omega_SN_S_y*(o_c330 - omega_SN_S_y*rT_BFT2_x) - omega_SN_S_z*(-o_c332 + omega_SN_S_z*rT_BFT2_x);
-        y[26] = domega_SN_S_y*rT_HeT_z - domega_SN_S_z*rT_HeT_y + o_c689 + omega_SN_S_y*(o_c350 - omega_SN_S_y*rT_HeT_x) - omega_SN_S_z*(-o_c352 + omega_SN_S_z*rT_HeT_x);
-        y[27] = domega_SN_S_y*rT_OxAux_z - domega_SN_S_z*rT_OxAux_y + o_c689 + omega_SN_S_y*(o_c355 - omega_SN_S_y*rT_OxAux_x) - omega_SN_S_z*(-o_c357 + omega_SN_S_z*rT_OxAux_x);
-        y[28] = domega_SN_S_y*rT_FuAux_z - domega_SN_S_z*rT_FuAux_y + o_c689 + omega_SN_S_y*(o_c345 - omega_SN_S_y*rT_FuAux_x) - omega_SN_S_z*(-o_c347 + omega_SN_S_z*rT_FuAux_x);
+        y[26] = domega_SN_S_y*rT_HE_z - domega_SN_S_z*rT_HE_y + o_c689 + omega_SN_S_y*(o_c345 - omega_SN_S_y*rT_HE_x) - omega_SN_S_z*(-o_c347 + omega_SN_S_z*rT_HE_x);
+        y[27] = domega_SN_S_y*rT_MONS_z - domega_SN_S_z*rT_MONS_y + o_c689 + omega_SN_S_y*(o_c355 - omega_SN_S_y*rT_MONS_x) - omega_SN_S_z*(-o_c357 + omega_SN_S_z*rT_MONS_x);
+        y[28] = domega_SN_S_y*rT_MMHS_z - domega_SN_S_z*rT_MMHS_y + o_c689 + omega_SN_S_y*(o_c350 - omega_SN_S_y*rT_MMHS_x) - omega_SN_S_z*(-o_c352 + omega_SN_S_z*rT_MMHS_x);
         y[29] = theta_y_UOT1_1;
         y[30] = theta_z_UOT1_1;
         y[31] = o_c107;

@@ -99,6 +99,13 @@ const char *const callisto_like_param_names[CALLISTO_LIKE_NP] = {
     "ddl_LOX_1",
     "dh_LOX_1",
     "ddh_LOX_1",
+    "m0_H2O2",
+    "h0_H2O2",
+    "I0_xx_H2O2",
+    "I0_yy_H2O2",
+    "I0_zz_H2O2",
+    "dh0_H2O2",
+    "ddh0_H2O2",
 };
 const char *const callisto_like_output_names[CALLISTO_LIKE_NY] = {
     "m_total",
@@ -121,6 +128,7 @@ const char *const callisto_like_output_names[CALLISTO_LIKE_NY] = {
     "domega_S_z",
     "a_axial_LH2",
     "a_axial_LOX",
+    "a_axial_H2O2",
     "theta_y_LH2_1",
     "theta_z_LH2_1",
     "r_bob_S_LH2_1_x",
@@ -155,32 +163,39 @@ const double callisto_like_nominal_params[CALLISTO_LIKE_NP] = {
     0.0,
     0.0,
     0.0,
-    278.58132019,
-    2.35220998111,
+    278.5813206476152,
+    2.3522099828534753,
     0.0,
-    404.8641548,
-    404.8641548,
-    0.0,
-    0.0,
-    15.91867981,
-    0.2932895703,
-    4.427325333,
+    406.1125841129581,
+    406.1125841129581,
     0.0,
     0.0,
+    15.918679352384794,
+    0.2932895754351782,
+    4.427325358921523,
     0.0,
     0.0,
-    1215.9470531,
-    0.848364455079,
-    0.0,
-    90.77880781,
-    90.77880781,
     0.0,
     0.0,
-    256.5529469,
-    0.2933291099,
-    1.317106561,
+    1261.01529787446,
+    0.8587740503186829,
+    0.0,
+    85.77878379271341,
+    85.77878379271341,
     0.0,
     0.0,
+    211.48470212553994,
+    0.24381225671602338,
+    1.2429018559359086,
+    0.0,
+    0.0,
+    0.0,
+    0.0,
+    30.0,
+    0.14609937750695884,
+    0.0,
+    0.0925668138139725,
+    0.0925668138139725,
     0.0,
     0.0,
 };
@@ -215,6 +230,9 @@ const double callisto_like_initial_state[CALLISTO_LIKE_NX] = {
  */
 static void blocks(const double *x, const double *u, const double *p, double *blk)
 {
+    const double rT_H2O2_x = 8.6;
+    const double rT_H2O2_y = 0.0;
+    const double rT_H2O2_z = 0.0;
     const double rT_LH2_x = 1.0;
     const double rT_LH2_y = 0.0;
     const double rT_LH2_z = 0.0;
@@ -265,6 +283,13 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double ddl_LOX_1 = p[41];
     const double dh_LOX_1 = p[42];
     const double ddh_LOX_1 = p[43];
+    const double m0_H2O2 = p[44];
+    const double h0_H2O2 = p[45];
+    const double I0_xx_H2O2 = p[46];
+    const double I0_yy_H2O2 = p[47];
+    const double I0_zz_H2O2 = p[48];
+    const double dh0_H2O2 = p[49];
+    const double ddh0_H2O2 = p[50];
     const double F_S_x = u[0];
     const double F_S_y = u[1];
     const double F_S_z = u[2];
@@ -312,7 +337,7 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double g_S_x = C_NS_00*g_N_x + C_NS_10*g_N_y + C_NS_20*g_N_z;
     const double g_S_y = C_NS_01*g_N_x + C_NS_11*g_N_y + C_NS_21*g_N_z;
     const double g_S_z = C_NS_02*g_N_x + C_NS_12*g_N_y + C_NS_22*g_N_z;
-    const double b_c0 = m0_LH2 + m0_LOX + m_LH2_1 + m_LOX_1 + m_dry;
+    const double b_c0 = m0_H2O2 + m0_LH2 + m0_LOX + m_LH2_1 + m_LOX_1 + m_dry;
     const double b_c1 = sin(theta_y_LH2_1);
     const double b_c2 = cos(theta_z_LH2_1);
     const double b_c3 = b_c2*l_LH2_1;
@@ -325,244 +350,253 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double b_c10 = b_c7*b_c9;
     const double b_c11 = b_c10 + rT_LOX_z;
     const double b_c12 = b_c11*m_LOX_1;
-    const double b_c13 = m0_LH2*rT_LH2_z;
-    const double b_c14 = m0_LOX*rT_LOX_z;
-    const double b_c15 = m_dry*r_DS_S_z;
-    const double b_c16 = b_c13 + b_c14 + b_c15;
-    const double b_c17 = b_c12 + b_c16 + b_c6;
-    const double b_c18 = sin(theta_z_LH2_1);
-    const double b_c19 = b_c18*l_LH2_1;
-    const double b_c20 = b_c19 - rT_LH2_y;
-    const double b_c21 = -b_c20;
-    const double b_c22 = b_c21*m_LH2_1;
-    const double b_c23 = sin(theta_z_LOX_1);
-    const double b_c24 = b_c23*l_LOX_1;
-    const double b_c25 = b_c24 - rT_LOX_y;
-    const double b_c26 = -b_c25;
-    const double b_c27 = b_c26*m_LOX_1;
-    const double b_c28 = m0_LH2*rT_LH2_y;
-    const double b_c29 = m0_LOX*rT_LOX_y;
-    const double b_c30 = m_dry*r_DS_S_y;
-    const double b_c31 = b_c28 + b_c29 + b_c30;
-    const double b_c32 = b_c22 + b_c27 + b_c31;
-    const double b_c33 = m_dry*r_DS_S_x;
-    const double b_c34 = h0_LH2 + rT_LH2_x;
-    const double b_c35 = b_c34*m0_LH2;
-    const double b_c36 = h0_LOX + rT_LOX_x;
-    const double b_c37 = b_c36*m0_LOX;
-    const double b_c38 = cos(theta_y_LH2_1);
-    const double b_c39 = b_c3*b_c38;
-    const double b_c40 = -b_c39 + h_LH2_1 + rT_LH2_x;
-    const double b_c41 = b_c40*m_LH2_1;
-    const double b_c42 = cos(theta_y_LOX_1);
-    const double b_c43 = b_c42*b_c9;
-    const double b_c44 = -b_c43 + h_LOX_1 + rT_LOX_x;
-    const double b_c45 = b_c44*m_LOX_1;
-    const double b_c46 = b_c33 + b_c35 + b_c37 + b_c41 + b_c45;
-    const double b_c47 = -b_c5;
-    const double b_c48 = -b_c11;
-    const double b_c49 = (rT_LH2_y*rT_LH2_y);
-    const double b_c50 = (rT_LH2_z*rT_LH2_z);
-    const double b_c51 = (rT_LOX_y*rT_LOX_y);
-    const double b_c52 = (rT_LOX_z*rT_LOX_z);
-    const double b_c53 = (r_DS_S_y*r_DS_S_y);
-    const double b_c54 = (r_DS_S_z*r_DS_S_z);
-    const double b_c55 = b_c30*r_DS_S_x;
-    const double b_c56 = b_c15*r_DS_S_x;
-    const double b_c57 = b_c13*b_c34;
-    const double b_c58 = b_c14*b_c36;
-    const double b_c59 = -b_c34;
-    const double b_c60 = -b_c36;
-    const double b_c61 = -b_c40;
-    const double b_c62 = -b_c44;
-    const double b_c63 = (r_DS_S_x*r_DS_S_x);
-    const double b_c64 = b_c13*rT_LH2_y;
-    const double b_c65 = b_c14*rT_LOX_y;
-    const double b_c66 = b_c15*r_DS_S_y;
-    const double b_c67 = b_c19*m_LH2_1;
-    const double b_c68 = b_c1*b_c19;
-    const double b_c69 = b_c19*b_c38;
-    const double b_c70 = b_c24*m_LOX_1;
-    const double b_c71 = b_c24*b_c7;
-    const double b_c72 = b_c24*b_c42;
-    const double b_c73 = (b_c1*b_c1);
-    const double b_c74 = (l_LH2_1*l_LH2_1);
-    const double b_c75 = (b_c2*b_c2)*b_c74;
-    const double b_c76 = (b_c38*b_c38);
-    const double b_c77 = (b_c18*b_c18)*b_c74;
-    const double b_c78 = (b_c7*b_c7);
-    const double b_c79 = (l_LOX_1*l_LOX_1);
-    const double b_c80 = b_c79*(b_c8*b_c8);
-    const double b_c81 = (b_c42*b_c42);
-    const double b_c82 = (b_c23*b_c23)*b_c79;
-    const double b_c83 = g_S_x*m_LH2_1;
-    const double b_c84 = g_S_x*m_LOX_1;
-    const double b_c85 = -b_c34*omega_SN_S_y + omega_SN_S_x*rT_LH2_y + v_SN_S_z;
-    const double b_c86 = b_c34*omega_SN_S_z - omega_SN_S_x*rT_LH2_z + v_SN_S_y;
-    const double b_c87 = b_c85*omega_SN_S_y - b_c86*omega_SN_S_z + ddh0_LH2;
-    const double b_c88 = -b_c36*omega_SN_S_y + omega_SN_S_x*rT_LOX_y + v_SN_S_z;
-    const double b_c89 = b_c36*omega_SN_S_z - omega_SN_S_x*rT_LOX_z + v_SN_S_y;
-    const double b_c90 = b_c88*omega_SN_S_y - b_c89*omega_SN_S_z + ddh0_LOX;
-    const double b_c91 = dr_DS_S_z + omega_SN_S_x*r_DS_S_y - omega_SN_S_y*r_DS_S_x + v_SN_S_z;
-    const double b_c92 = dr_DS_S_y - omega_SN_S_x*r_DS_S_z + omega_SN_S_z*r_DS_S_x + v_SN_S_y;
-    const double b_c93 = b_c91*omega_SN_S_y - b_c92*omega_SN_S_z + ddr_DS_S_x - dr_DS_S_y*omega_SN_S_z + dr_DS_S_z*omega_SN_S_y;
-    const double b_c94 = b_c2*dl_LH2_1;
-    const double b_c95 = b_c1*b_c94;
-    const double b_c96 = 2*dtheta_y_LH2_1;
-    const double b_c97 = b_c18*dl_LH2_1;
-    const double b_c98 = 2*dtheta_z_LH2_1;
-    const double b_c99 = b_c97*b_c98;
-    const double b_c100 = (dtheta_y_LH2_1*dtheta_y_LH2_1);
-    const double b_c101 = (dtheta_z_LH2_1*dtheta_z_LH2_1);
-    const double b_c102 = b_c68*dtheta_z_LH2_1;
-    const double b_c103 = b_c3*dtheta_z_LH2_1 + b_c97;
-    const double b_c104 = -b_c103;
-    const double b_c105 = -b_c102 + b_c39*dtheta_y_LH2_1 + b_c95;
-    const double b_c106 = -v_SN_S_y;
-    const double b_c107 = -b_c103 - b_c106 + b_c40*omega_SN_S_z - b_c5*omega_SN_S_x;
-    const double b_c108 = b_c105 + b_c21*omega_SN_S_x - b_c40*omega_SN_S_y + v_SN_S_z;
-    const double b_c109 = b_c100*b_c39 + b_c101*b_c39 - b_c102*b_c96 - b_c104*omega_SN_S_z + b_c105*omega_SN_S_y - b_c107*omega_SN_S_z + b_c108*omega_SN_S_y - b_c2*b_c38*ddl_LH2_1 + b_c38*b_c99 + b_c95*b_c96 + ddh_LH2_1;
-    const double b_c110 = b_c109*m_LH2_1;
-    const double b_c111 = b_c8*dl_LOX_1;
-    const double b_c112 = b_c111*b_c7;
-    const double b_c113 = 2*dtheta_y_LOX_1;
-    const double b_c114 = b_c23*dl_LOX_1;
-    const double b_c115 = 2*dtheta_z_LOX_1;
-    const double b_c116 = b_c114*b_c115;
-    const double b_c117 = (dtheta_y_LOX_1*dtheta_y_LOX_1);
-    const double b_c118 = (dtheta_z_LOX_1*dtheta_z_LOX_1);
-    const double b_c119 = b_c71*dtheta_z_LOX_1;
-    const double b_c120 = b_c114 + b_c9*dtheta_z_LOX_1;
-    const double b_c121 = -b_c120;
-    const double b_c122 = b_c112 - b_c119 + b_c43*dtheta_y_LOX_1;
-    const double b_c123 = -b_c106 - b_c11*omega_SN_S_x - b_c120 + b_c44*omega_SN_S_z;
-    const double b_c124 = b_c122 + b_c26*omega_SN_S_x - b_c44*omega_SN_S_y + v_SN_S_z;
-    const double b_c125 = b_c112*b_c113 - b_c113*b_c119 + b_c116*b_c42 + b_c117*b_c43 + b_c118*b_c43 - b_c121*omega_SN_S_z + b_c122*omega_SN_S_y - b_c123*omega_SN_S_z + b_c124*omega_SN_S_y - b_c42*b_c8*ddl_LOX_1 + ddh_LOX_1;
-    const double b_c126 = b_c125*m_LOX_1;
-    const double b_c127 = g_S_y*m_LH2_1;
-    const double b_c128 = g_S_y*m_LOX_1;
-    const double b_c129 = dh0_LH2 + omega_SN_S_y*rT_LH2_z - omega_SN_S_z*rT_LH2_y + v_SN_S_x;
-    const double b_c130 = b_c129*omega_SN_S_z - b_c85*omega_SN_S_x + dh0_LH2*omega_SN_S_z;
-    const double b_c131 = dh0_LOX + omega_SN_S_y*rT_LOX_z - omega_SN_S_z*rT_LOX_y + v_SN_S_x;
-    const double b_c132 = b_c131*omega_SN_S_z - b_c88*omega_SN_S_x + dh0_LOX*omega_SN_S_z;
-    const double b_c133 = dr_DS_S_x + omega_SN_S_y*r_DS_S_z - omega_SN_S_z*r_DS_S_y + v_SN_S_x;
-    const double b_c134 = b_c133*omega_SN_S_z - b_c91*omega_SN_S_x + ddr_DS_S_y + dr_DS_S_x*omega_SN_S_z - dr_DS_S_z*omega_SN_S_x;
-    const double b_c135 = b_c69*dtheta_z_LH2_1;
-    const double b_c136 = b_c135 - b_c38*b_c94 + b_c4*dtheta_y_LH2_1 + dh_LH2_1;
-    const double b_c137 = b_c136 - b_c21*omega_SN_S_z + b_c5*omega_SN_S_y + v_SN_S_x;
-    const double b_c138 = b_c101*b_c18*l_LH2_1 - b_c105*omega_SN_S_x - b_c108*omega_SN_S_x + b_c136*omega_SN_S_z + b_c137*omega_SN_S_z - b_c18*ddl_LH2_1 - b_c94*b_c98;
-    const double b_c139 = b_c138*m_LH2_1;
-    const double b_c140 = b_c72*dtheta_z_LOX_1;
-    const double b_c141 = b_c10*dtheta_y_LOX_1 - b_c111*b_c42 + b_c140 + dh_LOX_1;
-    const double b_c142 = b_c11*omega_SN_S_y + b_c141 - b_c26*omega_SN_S_z + v_SN_S_x;
-    const double b_c143 = -b_c111*b_c115 + b_c118*b_c23*l_LOX_1 - b_c122*omega_SN_S_x - b_c124*omega_SN_S_x + b_c141*omega_SN_S_z + b_c142*omega_SN_S_z - b_c23*ddl_LOX_1;
-    const double b_c144 = b_c143*m_LOX_1;
-    const double b_c145 = g_S_z*m_LH2_1;
-    const double b_c146 = g_S_z*m_LOX_1;
-    const double b_c147 = -b_c129*omega_SN_S_y + b_c86*omega_SN_S_x - dh0_LH2*omega_SN_S_y;
-    const double b_c148 = -b_c131*omega_SN_S_y + b_c89*omega_SN_S_x - dh0_LOX*omega_SN_S_y;
-    const double b_c149 = -b_c133*omega_SN_S_y + b_c92*omega_SN_S_x + ddr_DS_S_z - dr_DS_S_x*omega_SN_S_y + dr_DS_S_y*omega_SN_S_x;
-    const double b_c150 = b_c1*b_c2*ddl_LH2_1 - b_c1*b_c99 - b_c100*b_c4 - b_c101*b_c4 + b_c104*omega_SN_S_x + b_c107*omega_SN_S_x - b_c135*b_c96 - b_c136*omega_SN_S_y - b_c137*omega_SN_S_y + 2*b_c2*b_c38*dl_LH2_1*dtheta_y_LH2_1;
-    const double b_c151 = b_c150*m_LH2_1;
-    const double b_c152 = -b_c10*b_c117 - b_c10*b_c118 - b_c113*b_c140 - b_c116*b_c7 + b_c121*omega_SN_S_x + b_c123*omega_SN_S_x - b_c141*omega_SN_S_y - b_c142*omega_SN_S_y + 2*b_c42*b_c8*dl_LOX_1*dtheta_y_LOX_1 + b_c7*b_c8*ddl_LOX_1;
-    const double b_c153 = b_c152*m_LOX_1;
-    const double b_c154 = omega_SN_S_y*omega_SN_S_z;
-    const double b_c155 = I_dry_xy*omega_SN_S_x + I_dry_yy*omega_SN_S_y + I_dry_yz*omega_SN_S_z;
-    const double b_c156 = I_dry_xz*omega_SN_S_x + I_dry_yz*omega_SN_S_y + I_dry_zz*omega_SN_S_z;
-    const double b_c157 = omega_SN_S_x*omega_SN_S_z;
-    const double b_c158 = I_dry_xx*omega_SN_S_x + I_dry_xy*omega_SN_S_y + I_dry_xz*omega_SN_S_z;
-    const double b_c159 = omega_SN_S_x*omega_SN_S_y;
-    const double b_c160 = (1.0/2.0)*omega_SN_S_x;
-    const double b_c161 = (1.0/2.0)*q_SN_2;
-    const double b_c162 = (1.0/2.0)*q_SN_3;
-    const double b_c163 = (1.0/2.0)*omega_SN_S_y;
-    const double b_c164 = (1.0/2.0)*omega_SN_S_z;
+    const double b_c13 = m0_H2O2*rT_H2O2_z;
+    const double b_c14 = m0_LH2*rT_LH2_z;
+    const double b_c15 = m0_LOX*rT_LOX_z;
+    const double b_c16 = m_dry*r_DS_S_z;
+    const double b_c17 = b_c13 + b_c14 + b_c15 + b_c16;
+    const double b_c18 = b_c12 + b_c17 + b_c6;
+    const double b_c19 = sin(theta_z_LH2_1);
+    const double b_c20 = b_c19*l_LH2_1;
+    const double b_c21 = b_c20 - rT_LH2_y;
+    const double b_c22 = -b_c21;
+    const double b_c23 = b_c22*m_LH2_1;
+    const double b_c24 = sin(theta_z_LOX_1);
+    const double b_c25 = b_c24*l_LOX_1;
+    const double b_c26 = b_c25 - rT_LOX_y;
+    const double b_c27 = -b_c26;
+    const double b_c28 = b_c27*m_LOX_1;
+    const double b_c29 = m0_H2O2*rT_H2O2_y;
+    const double b_c30 = m0_LH2*rT_LH2_y;
+    const double b_c31 = m0_LOX*rT_LOX_y;
+    const double b_c32 = m_dry*r_DS_S_y;
+    const double b_c33 = b_c29 + b_c30 + b_c31 + b_c32;
+    const double b_c34 = b_c23 + b_c28 + b_c33;
+    const double b_c35 = m_dry*r_DS_S_x;
+    const double b_c36 = h0_H2O2 + rT_H2O2_x;
+    const double b_c37 = b_c36*m0_H2O2;
+    const double b_c38 = h0_LH2 + rT_LH2_x;
+    const double b_c39 = b_c38*m0_LH2;
+    const double b_c40 = h0_LOX + rT_LOX_x;
+    const double b_c41 = b_c40*m0_LOX;
+    const double b_c42 = cos(theta_y_LH2_1);
+    const double b_c43 = b_c3*b_c42;
+    const double b_c44 = -b_c43 + h_LH2_1 + rT_LH2_x;
+    const double b_c45 = b_c44*m_LH2_1;
+    const double b_c46 = cos(theta_y_LOX_1);
+    const double b_c47 = b_c46*b_c9;
+    const double b_c48 = -b_c47 + h_LOX_1 + rT_LOX_x;
+    const double b_c49 = b_c48*m_LOX_1;
+    const double b_c50 = b_c35 + b_c37 + b_c39 + b_c41 + b_c45 + b_c49;
+    const double b_c51 = -b_c5;
+    const double b_c52 = -b_c11;
+    const double b_c53 = (rT_H2O2_y*rT_H2O2_y);
+    const double b_c54 = (rT_H2O2_z*rT_H2O2_z);
+    const double b_c55 = (rT_LH2_y*rT_LH2_y);
+    const double b_c56 = (rT_LH2_z*rT_LH2_z);
+    const double b_c57 = (rT_LOX_y*rT_LOX_y);
+    const double b_c58 = (rT_LOX_z*rT_LOX_z);
+    const double b_c59 = (r_DS_S_y*r_DS_S_y);
+    const double b_c60 = (r_DS_S_z*r_DS_S_z);
+    const double b_c61 = b_c32*r_DS_S_x;
+    const double b_c62 = -I_dry_xz + b_c13*b_c36 + b_c14*b_c38 + b_c15*b_c40 + b_c16*r_DS_S_x;
+    const double b_c63 = -b_c36;
+    const double b_c64 = -b_c38;
+    const double b_c65 = -b_c40;
+    const double b_c66 = -b_c44;
+    const double b_c67 = -b_c48;
+    const double b_c68 = (r_DS_S_x*r_DS_S_x);
+    const double b_c69 = -I_dry_yz + b_c13*rT_H2O2_y + b_c14*rT_LH2_y + b_c15*rT_LOX_y + b_c16*r_DS_S_y;
+    const double b_c70 = b_c20*m_LH2_1;
+    const double b_c71 = b_c1*b_c20;
+    const double b_c72 = b_c20*b_c42;
+    const double b_c73 = b_c25*m_LOX_1;
+    const double b_c74 = b_c25*b_c7;
+    const double b_c75 = b_c25*b_c46;
+    const double b_c76 = (b_c1*b_c1);
+    const double b_c77 = (l_LH2_1*l_LH2_1);
+    const double b_c78 = (b_c2*b_c2)*b_c77;
+    const double b_c79 = (b_c42*b_c42);
+    const double b_c80 = (b_c19*b_c19)*b_c77;
+    const double b_c81 = (b_c7*b_c7);
+    const double b_c82 = (l_LOX_1*l_LOX_1);
+    const double b_c83 = (b_c8*b_c8)*b_c82;
+    const double b_c84 = (b_c46*b_c46);
+    const double b_c85 = (b_c24*b_c24)*b_c82;
+    const double b_c86 = g_S_x*m_LH2_1;
+    const double b_c87 = g_S_x*m_LOX_1;
+    const double b_c88 = -b_c36*omega_SN_S_y + omega_SN_S_x*rT_H2O2_y + v_SN_S_z;
+    const double b_c89 = b_c36*omega_SN_S_z - omega_SN_S_x*rT_H2O2_z + v_SN_S_y;
+    const double b_c90 = b_c88*omega_SN_S_y - b_c89*omega_SN_S_z + ddh0_H2O2;
+    const double b_c91 = -b_c38*omega_SN_S_y + omega_SN_S_x*rT_LH2_y + v_SN_S_z;
+    const double b_c92 = b_c38*omega_SN_S_z - omega_SN_S_x*rT_LH2_z + v_SN_S_y;
+    const double b_c93 = b_c91*omega_SN_S_y - b_c92*omega_SN_S_z + ddh0_LH2;
+    const double b_c94 = -b_c40*omega_SN_S_y + omega_SN_S_x*rT_LOX_y + v_SN_S_z;
+    const double b_c95 = b_c40*omega_SN_S_z - omega_SN_S_x*rT_LOX_z + v_SN_S_y;
+    const double b_c96 = b_c94*omega_SN_S_y - b_c95*omega_SN_S_z + ddh0_LOX;
+    const double b_c97 = dr_DS_S_z + omega_SN_S_x*r_DS_S_y - omega_SN_S_y*r_DS_S_x + v_SN_S_z;
+    const double b_c98 = dr_DS_S_y - omega_SN_S_x*r_DS_S_z + omega_SN_S_z*r_DS_S_x + v_SN_S_y;
+    const double b_c99 = b_c97*omega_SN_S_y - b_c98*omega_SN_S_z + ddr_DS_S_x - dr_DS_S_y*omega_SN_S_z + dr_DS_S_z*omega_SN_S_y;
+    const double b_c100 = b_c2*dl_LH2_1;
+    const double b_c101 = b_c1*b_c100;
+    const double b_c102 = 2*dtheta_y_LH2_1;
+    const double b_c103 = b_c19*dl_LH2_1;
+    const double b_c104 = 2*dtheta_z_LH2_1;
+    const double b_c105 = b_c103*b_c104;
+    const double b_c106 = (dtheta_y_LH2_1*dtheta_y_LH2_1);
+    const double b_c107 = (dtheta_z_LH2_1*dtheta_z_LH2_1);
+    const double b_c108 = b_c71*dtheta_z_LH2_1;
+    const double b_c109 = b_c103 + b_c3*dtheta_z_LH2_1;
+    const double b_c110 = -b_c109;
+    const double b_c111 = b_c101 - b_c108 + b_c43*dtheta_y_LH2_1;
+    const double b_c112 = -v_SN_S_y;
+    const double b_c113 = -b_c109 - b_c112 + b_c44*omega_SN_S_z - b_c5*omega_SN_S_x;
+    const double b_c114 = b_c111 + b_c22*omega_SN_S_x - b_c44*omega_SN_S_y + v_SN_S_z;
+    const double b_c115 = b_c101*b_c102 - b_c102*b_c108 + b_c105*b_c42 + b_c106*b_c43 + b_c107*b_c43 - b_c110*omega_SN_S_z + b_c111*omega_SN_S_y - b_c113*omega_SN_S_z + b_c114*omega_SN_S_y - b_c2*b_c42*ddl_LH2_1 + ddh_LH2_1;
+    const double b_c116 = b_c115*m_LH2_1;
+    const double b_c117 = b_c8*dl_LOX_1;
+    const double b_c118 = b_c117*b_c7;
+    const double b_c119 = 2*dtheta_y_LOX_1;
+    const double b_c120 = b_c24*dl_LOX_1;
+    const double b_c121 = 2*dtheta_z_LOX_1;
+    const double b_c122 = b_c120*b_c121;
+    const double b_c123 = (dtheta_y_LOX_1*dtheta_y_LOX_1);
+    const double b_c124 = (dtheta_z_LOX_1*dtheta_z_LOX_1);
+    const double b_c125 = b_c74*dtheta_z_LOX_1;
+    const double b_c126 = b_c120 + b_c9*dtheta_z_LOX_1;
+    const double b_c127 = -b_c126;
+    const double b_c128 = b_c118 - b_c125 + b_c47*dtheta_y_LOX_1;
+    const double b_c129 = -b_c11*omega_SN_S_x - b_c112 - b_c126 + b_c48*omega_SN_S_z;
+    const double b_c130 = b_c128 + b_c27*omega_SN_S_x - b_c48*omega_SN_S_y + v_SN_S_z;
+    const double b_c131 = b_c118*b_c119 - b_c119*b_c125 + b_c122*b_c46 + b_c123*b_c47 + b_c124*b_c47 - b_c127*omega_SN_S_z + b_c128*omega_SN_S_y - b_c129*omega_SN_S_z + b_c130*omega_SN_S_y - b_c46*b_c8*ddl_LOX_1 + ddh_LOX_1;
+    const double b_c132 = b_c131*m_LOX_1;
+    const double b_c133 = g_S_y*m_LH2_1;
+    const double b_c134 = g_S_y*m_LOX_1;
+    const double b_c135 = dh0_H2O2 + omega_SN_S_y*rT_H2O2_z - omega_SN_S_z*rT_H2O2_y + v_SN_S_x;
+    const double b_c136 = b_c135*omega_SN_S_z - b_c88*omega_SN_S_x + dh0_H2O2*omega_SN_S_z;
+    const double b_c137 = dh0_LH2 + omega_SN_S_y*rT_LH2_z - omega_SN_S_z*rT_LH2_y + v_SN_S_x;
+    const double b_c138 = b_c137*omega_SN_S_z - b_c91*omega_SN_S_x + dh0_LH2*omega_SN_S_z;
+    const double b_c139 = dh0_LOX + omega_SN_S_y*rT_LOX_z - omega_SN_S_z*rT_LOX_y + v_SN_S_x;
+    const double b_c140 = b_c139*omega_SN_S_z - b_c94*omega_SN_S_x + dh0_LOX*omega_SN_S_z;
+    const double b_c141 = dr_DS_S_x + omega_SN_S_y*r_DS_S_z - omega_SN_S_z*r_DS_S_y + v_SN_S_x;
+    const double b_c142 = b_c141*omega_SN_S_z - b_c97*omega_SN_S_x + ddr_DS_S_y + dr_DS_S_x*omega_SN_S_z - dr_DS_S_z*omega_SN_S_x;
+    const double b_c143 = b_c72*dtheta_z_LH2_1;
+    const double b_c144 = -b_c100*b_c42 + b_c143 + b_c4*dtheta_y_LH2_1 + dh_LH2_1;
+    const double b_c145 = b_c144 - b_c22*omega_SN_S_z + b_c5*omega_SN_S_y + v_SN_S_x;
+    const double b_c146 = -b_c100*b_c104 + b_c107*b_c19*l_LH2_1 - b_c111*omega_SN_S_x - b_c114*omega_SN_S_x + b_c144*omega_SN_S_z + b_c145*omega_SN_S_z - b_c19*ddl_LH2_1;
+    const double b_c147 = b_c146*m_LH2_1;
+    const double b_c148 = b_c75*dtheta_z_LOX_1;
+    const double b_c149 = b_c10*dtheta_y_LOX_1 - b_c117*b_c46 + b_c148 + dh_LOX_1;
+    const double b_c150 = b_c11*omega_SN_S_y + b_c149 - b_c27*omega_SN_S_z + v_SN_S_x;
+    const double b_c151 = -b_c117*b_c121 + b_c124*b_c24*l_LOX_1 - b_c128*omega_SN_S_x - b_c130*omega_SN_S_x + b_c149*omega_SN_S_z + b_c150*omega_SN_S_z - b_c24*ddl_LOX_1;
+    const double b_c152 = b_c151*m_LOX_1;
+    const double b_c153 = g_S_z*m_LH2_1;
+    const double b_c154 = g_S_z*m_LOX_1;
+    const double b_c155 = -b_c135*omega_SN_S_y + b_c89*omega_SN_S_x - dh0_H2O2*omega_SN_S_y;
+    const double b_c156 = -b_c137*omega_SN_S_y + b_c92*omega_SN_S_x - dh0_LH2*omega_SN_S_y;
+    const double b_c157 = -b_c139*omega_SN_S_y + b_c95*omega_SN_S_x - dh0_LOX*omega_SN_S_y;
+    const double b_c158 = -b_c141*omega_SN_S_y + b_c98*omega_SN_S_x + ddr_DS_S_z - dr_DS_S_x*omega_SN_S_y + dr_DS_S_y*omega_SN_S_x;
+    const double b_c159 = -b_c1*b_c105 + b_c1*b_c2*ddl_LH2_1 - b_c102*b_c143 - b_c106*b_c4 - b_c107*b_c4 + b_c110*omega_SN_S_x + b_c113*omega_SN_S_x - b_c144*omega_SN_S_y - b_c145*omega_SN_S_y + 2*b_c2*b_c42*dl_LH2_1*dtheta_y_LH2_1;
+    const double b_c160 = b_c159*m_LH2_1;
+    const double b_c161 = -b_c10*b_c123 - b_c10*b_c124 - b_c119*b_c148 - b_c122*b_c7 + b_c127*omega_SN_S_x + b_c129*omega_SN_S_x - b_c149*omega_SN_S_y - b_c150*omega_SN_S_y + 2*b_c46*b_c8*dl_LOX_1*dtheta_y_LOX_1 + b_c7*b_c8*ddl_LOX_1;
+    const double b_c162 = b_c161*m_LOX_1;
+    const double b_c163 = omega_SN_S_y*omega_SN_S_z;
+    const double b_c164 = I_dry_xy*omega_SN_S_x + I_dry_yy*omega_SN_S_y + I_dry_yz*omega_SN_S_z;
+    const double b_c165 = I_dry_xz*omega_SN_S_x + I_dry_yz*omega_SN_S_y + I_dry_zz*omega_SN_S_z;
+    const double b_c166 = omega_SN_S_x*omega_SN_S_z;
+    const double b_c167 = I_dry_xx*omega_SN_S_x + I_dry_xy*omega_SN_S_y + I_dry_xz*omega_SN_S_z;
+    const double b_c168 = omega_SN_S_x*omega_SN_S_y;
+    const double b_c169 = (1.0/2.0)*omega_SN_S_x;
+    const double b_c170 = (1.0/2.0)*q_SN_2;
+    const double b_c171 = (1.0/2.0)*q_SN_3;
+    const double b_c172 = (1.0/2.0)*omega_SN_S_y;
+    const double b_c173 = (1.0/2.0)*omega_SN_S_z;
 
     blk[0] = b_c0;
     blk[1] = 0;
     blk[2] = 0;
     blk[3] = 0;
-    blk[4] = b_c17;
-    blk[5] = -b_c32;
+    blk[4] = b_c18;
+    blk[5] = -b_c34;
     blk[6] = 0;
     blk[7] = b_c0;
     blk[8] = 0;
-    blk[9] = -b_c17;
+    blk[9] = -b_c18;
     blk[10] = 0;
-    blk[11] = b_c46;
+    blk[11] = b_c50;
     blk[12] = 0;
     blk[13] = 0;
     blk[14] = b_c0;
-    blk[15] = b_c32;
-    blk[16] = -b_c46;
+    blk[15] = b_c34;
+    blk[16] = -b_c50;
     blk[17] = 0;
     blk[18] = 0;
-    blk[19] = -b_c16 + b_c47*m_LH2_1 + b_c48*m_LOX_1;
-    blk[20] = b_c32;
-    blk[21] = I0_xx_LH2 + I0_xx_LOX + I_dry_xx + m0_LH2*(b_c49 + b_c50) + m0_LOX*(b_c51 + b_c52) + m_LH2_1*((b_c21*b_c21) - b_c47*b_c5) + m_LOX_1*(-b_c11*b_c48 + (b_c26*b_c26)) + m_dry*(b_c53 + b_c54);
-    blk[22] = I_dry_xy - b_c22*b_c40 - b_c27*b_c44 - b_c28*b_c34 - b_c29*b_c36 - b_c55;
-    blk[23] = I_dry_xz + b_c41*b_c47 + b_c45*b_c48 - b_c56 - b_c57 - b_c58;
-    blk[24] = b_c17;
+    blk[19] = -b_c17 + b_c51*m_LH2_1 + b_c52*m_LOX_1;
+    blk[20] = b_c34;
+    blk[21] = I0_xx_H2O2 + I0_xx_LH2 + I0_xx_LOX + I_dry_xx + m0_H2O2*(b_c53 + b_c54) + m0_LH2*(b_c55 + b_c56) + m0_LOX*(b_c57 + b_c58) + m_LH2_1*((b_c22*b_c22) - b_c5*b_c51) + m_LOX_1*(-b_c11*b_c52 + (b_c27*b_c27)) + m_dry*(b_c59 + b_c60);
+    blk[22] = I_dry_xy - b_c23*b_c44 - b_c28*b_c48 - b_c29*b_c36 - b_c30*b_c38 - b_c31*b_c40 - b_c61;
+    blk[23] = b_c44*b_c51*m_LH2_1 + b_c48*b_c52*m_LOX_1 - b_c62;
+    blk[24] = b_c18;
     blk[25] = 0;
-    blk[26] = -b_c33 + b_c59*m0_LH2 + b_c60*m0_LOX + b_c61*m_LH2_1 + b_c62*m_LOX_1;
-    blk[27] = I_dry_xy + b_c22*b_c61 + b_c27*b_c62 + b_c28*b_c59 + b_c29*b_c60 - b_c55;
-    blk[28] = I0_yy_LH2 + I0_yy_LOX + I_dry_yy + m0_LH2*(-b_c34*b_c59 + b_c50) + m0_LOX*(-b_c36*b_c60 + b_c52) + m_LH2_1*(-b_c40*b_c61 + (b_c5*b_c5)) + m_LOX_1*((b_c11*b_c11) - b_c44*b_c62) + m_dry*(b_c54 + b_c63);
-    blk[29] = I_dry_yz - b_c12*b_c26 - b_c21*b_c6 - b_c64 - b_c65 - b_c66;
-    blk[30] = b_c20*m_LH2_1 + b_c25*m_LOX_1 - b_c31;
-    blk[31] = b_c46;
+    blk[26] = -b_c35 + b_c63*m0_H2O2 + b_c64*m0_LH2 + b_c65*m0_LOX + b_c66*m_LH2_1 + b_c67*m_LOX_1;
+    blk[27] = I_dry_xy + b_c23*b_c66 + b_c28*b_c67 + b_c29*b_c63 + b_c30*b_c64 + b_c31*b_c65 - b_c61;
+    blk[28] = I0_yy_H2O2 + I0_yy_LH2 + I0_yy_LOX + I_dry_yy + m0_H2O2*(-b_c36*b_c63 + b_c54) + m0_LH2*(-b_c38*b_c64 + b_c56) + m0_LOX*(-b_c40*b_c65 + b_c58) + m_LH2_1*(-b_c44*b_c66 + (b_c5*b_c5)) + m_LOX_1*((b_c11*b_c11) - b_c48*b_c67) + m_dry*(b_c60 + b_c68);
+    blk[29] = -b_c12*b_c27 - b_c22*b_c6 - b_c69;
+    blk[30] = b_c21*m_LH2_1 + b_c26*m_LOX_1 - b_c33;
+    blk[31] = b_c50;
     blk[32] = 0;
-    blk[33] = I_dry_xz - b_c12*b_c44 - b_c40*b_c6 - b_c56 - b_c57 - b_c58;
-    blk[34] = I_dry_yz + b_c12*b_c25 + b_c20*b_c6 - b_c64 - b_c65 - b_c66;
-    blk[35] = I0_zz_LH2 + I0_zz_LOX + I_dry_zz + m0_LH2*((b_c34*b_c34) + b_c49) + m0_LOX*((b_c36*b_c36) + b_c51) + m_LH2_1*(-b_c20*b_c21 + (b_c40*b_c40)) + m_LOX_1*(-b_c25*b_c26 + (b_c44*b_c44)) + m_dry*(b_c53 + b_c63);
+    blk[33] = -b_c12*b_c48 - b_c44*b_c6 - b_c62;
+    blk[34] = b_c11*b_c26*m_LOX_1 + b_c21*b_c5*m_LH2_1 - b_c69;
+    blk[35] = I0_zz_H2O2 + I0_zz_LH2 + I0_zz_LOX + I_dry_zz + m0_H2O2*((b_c36*b_c36) + b_c53) + m0_LH2*((b_c38*b_c38) + b_c55) + m0_LOX*((b_c40*b_c40) + b_c57) + m_LH2_1*(-b_c21*b_c22 + (b_c44*b_c44)) + m_LOX_1*(-b_c26*b_c27 + (b_c48*b_c48)) + m_dry*(b_c59 + b_c68);
     blk[36] = b_c4*m_LH2_1;
-    blk[37] = b_c38*b_c67;
+    blk[37] = b_c42*b_c70;
     blk[38] = 0;
     blk[39] = -b_c3*m_LH2_1;
-    blk[40] = b_c39*m_LH2_1;
-    blk[41] = -b_c1*b_c67;
-    blk[42] = b_c22*b_c39;
-    blk[43] = m_LH2_1*(-b_c21*b_c68 - b_c3*b_c47);
-    blk[44] = m_LH2_1*(b_c39*b_c61 + b_c4*b_c5);
-    blk[45] = m_LH2_1*(b_c5*b_c69 - b_c61*b_c68);
-    blk[46] = b_c20*b_c4*m_LH2_1;
-    blk[47] = m_LH2_1*(b_c20*b_c69 - b_c3*b_c40);
+    blk[40] = b_c43*m_LH2_1;
+    blk[41] = -b_c1*b_c70;
+    blk[42] = b_c23*b_c43;
+    blk[43] = m_LH2_1*(-b_c22*b_c71 - b_c3*b_c51);
+    blk[44] = m_LH2_1*(b_c4*b_c5 + b_c43*b_c66);
+    blk[45] = m_LH2_1*(b_c5*b_c72 - b_c66*b_c71);
+    blk[46] = b_c21*b_c4*m_LH2_1;
+    blk[47] = m_LH2_1*(b_c21*b_c72 - b_c3*b_c44);
     blk[48] = b_c10*m_LOX_1;
-    blk[49] = b_c42*b_c70;
+    blk[49] = b_c46*b_c73;
     blk[50] = 0;
     blk[51] = -b_c9*m_LOX_1;
-    blk[52] = b_c43*m_LOX_1;
-    blk[53] = -b_c7*b_c70;
-    blk[54] = b_c27*b_c43;
-    blk[55] = m_LOX_1*(-b_c26*b_c71 - b_c48*b_c9);
-    blk[56] = m_LOX_1*(b_c10*b_c11 + b_c43*b_c62);
-    blk[57] = m_LOX_1*(b_c11*b_c72 - b_c62*b_c71);
-    blk[58] = b_c10*b_c25*m_LOX_1;
-    blk[59] = m_LOX_1*(b_c25*b_c72 - b_c44*b_c9);
-    blk[60] = m_LH2_1*(b_c73*b_c75 + b_c75*b_c76);
+    blk[52] = b_c47*m_LOX_1;
+    blk[53] = -b_c7*b_c73;
+    blk[54] = b_c28*b_c47;
+    blk[55] = m_LOX_1*(-b_c27*b_c74 - b_c52*b_c9);
+    blk[56] = m_LOX_1*(b_c10*b_c11 + b_c47*b_c67);
+    blk[57] = m_LOX_1*(b_c11*b_c75 - b_c67*b_c74);
+    blk[58] = b_c10*b_c26*m_LOX_1;
+    blk[59] = m_LOX_1*(b_c26*b_c75 - b_c48*b_c9);
+    blk[60] = m_LH2_1*(b_c76*b_c78 + b_c78*b_c79);
     blk[61] = 0;
     blk[62] = 0;
-    blk[63] = m_LH2_1*(b_c73*b_c77 + b_c75 + b_c76*b_c77);
-    blk[64] = m_LOX_1*(b_c78*b_c80 + b_c80*b_c81);
+    blk[63] = m_LH2_1*(b_c76*b_c80 + b_c78 + b_c79*b_c80);
+    blk[64] = m_LOX_1*(b_c81*b_c83 + b_c83*b_c84);
     blk[65] = 0;
     blk[66] = 0;
-    blk[67] = m_LOX_1*(b_c78*b_c82 + b_c80 + b_c81*b_c82);
-    blk[68] = F_S_x - b_c110 - b_c126 + b_c83 + b_c84 - b_c87*m0_LH2 - b_c90*m0_LOX - b_c93*m_dry + g_S_x*m0_LH2 + g_S_x*m0_LOX + g_S_x*m_dry;
-    blk[69] = F_S_y + b_c127 + b_c128 - b_c130*m0_LH2 - b_c132*m0_LOX - b_c134*m_dry - b_c139 - b_c144 + g_S_y*m0_LH2 + g_S_y*m0_LOX + g_S_y*m_dry;
-    blk[70] = F_S_z + b_c145 + b_c146 - b_c147*m0_LH2 - b_c148*m0_LOX - b_c149*m_dry - b_c151 - b_c153 + g_S_z*m0_LH2 + g_S_z*m0_LOX + g_S_z*m_dry;
-    blk[71] = I0_yy_LH2*b_c154 + I0_yy_LOX*b_c154 - I0_zz_LH2*b_c154 - I0_zz_LOX*b_c154 + T_S_x + b_c12*b_c143 - b_c12*g_S_y + b_c13*b_c130 - b_c13*g_S_y + b_c132*b_c14 + b_c134*b_c15 + b_c138*b_c6 - b_c14*g_S_y - b_c147*b_c28 - b_c148*b_c29 - b_c149*b_c30 - b_c15*g_S_y - b_c150*b_c22 - b_c152*b_c27 + b_c155*omega_SN_S_z - b_c156*omega_SN_S_y + b_c22*g_S_z + b_c27*g_S_z + b_c28*g_S_z + b_c29*g_S_z + b_c30*g_S_z - b_c6*g_S_y;
-    blk[72] = -I0_xx_LH2*b_c157 - I0_xx_LOX*b_c157 + I0_zz_LH2*b_c157 + I0_zz_LOX*b_c157 + T_S_y - b_c109*b_c6 - b_c12*b_c125 + b_c12*g_S_x - b_c13*b_c87 + b_c13*g_S_x - b_c14*b_c90 + b_c14*g_S_x + b_c147*b_c35 + b_c148*b_c37 + b_c149*b_c33 - b_c15*b_c93 + b_c15*g_S_x + b_c150*b_c41 + b_c152*b_c45 + b_c156*omega_SN_S_x - b_c158*omega_SN_S_z - b_c33*g_S_z - b_c35*g_S_z - b_c37*g_S_z - b_c41*g_S_z - b_c45*g_S_z + b_c6*g_S_x;
-    blk[73] = I0_xx_LH2*b_c159 + I0_xx_LOX*b_c159 - I0_yy_LH2*b_c159 - I0_yy_LOX*b_c159 + T_S_z + b_c109*b_c22 + b_c125*b_c27 - b_c130*b_c35 - b_c132*b_c37 - b_c134*b_c33 - b_c138*b_c41 - b_c143*b_c45 - b_c155*omega_SN_S_x + b_c158*omega_SN_S_y - b_c22*g_S_x - b_c27*g_S_x + b_c28*b_c87 - b_c28*g_S_x + b_c29*b_c90 - b_c29*g_S_x + b_c30*b_c93 - b_c30*g_S_x + b_c33*g_S_y + b_c35*g_S_y + b_c37*g_S_y + b_c41*g_S_y + b_c45*g_S_y;
-    blk[74] = -b_c110*b_c4 + b_c145*b_c39 - b_c151*b_c39 + b_c4*b_c83 + tau_y_LH2_1;
-    blk[75] = -b_c110*b_c69 - b_c127*b_c3 + b_c139*b_c3 - b_c145*b_c68 + b_c151*b_c68 + b_c69*b_c83 + tau_z_LH2_1;
-    blk[76] = -b_c10*b_c126 + b_c10*b_c84 + b_c146*b_c43 - b_c153*b_c43 + tau_y_LOX_1;
-    blk[77] = -b_c126*b_c72 - b_c128*b_c9 + b_c144*b_c9 - b_c146*b_c71 + b_c153*b_c71 + b_c72*b_c84 + tau_z_LOX_1;
+    blk[67] = m_LOX_1*(b_c81*b_c85 + b_c83 + b_c84*b_c85);
+    blk[68] = F_S_x - b_c116 - b_c132 + b_c86 + b_c87 - b_c90*m0_H2O2 - b_c93*m0_LH2 - b_c96*m0_LOX - b_c99*m_dry + g_S_x*m0_H2O2 + g_S_x*m0_LH2 + g_S_x*m0_LOX + g_S_x*m_dry;
+    blk[69] = F_S_y + b_c133 + b_c134 - b_c136*m0_H2O2 - b_c138*m0_LH2 - b_c140*m0_LOX - b_c142*m_dry - b_c147 - b_c152 + g_S_y*m0_H2O2 + g_S_y*m0_LH2 + g_S_y*m0_LOX + g_S_y*m_dry;
+    blk[70] = F_S_z + b_c153 + b_c154 - b_c155*m0_H2O2 - b_c156*m0_LH2 - b_c157*m0_LOX - b_c158*m_dry - b_c160 - b_c162 + g_S_z*m0_H2O2 + g_S_z*m0_LH2 + g_S_z*m0_LOX + g_S_z*m_dry;
+    blk[71] = I0_yy_H2O2*b_c163 + I0_yy_LH2*b_c163 + I0_yy_LOX*b_c163 - I0_zz_H2O2*b_c163 - I0_zz_LH2*b_c163 - I0_zz_LOX*b_c163 + T_S_x + b_c12*b_c151 - b_c12*g_S_y + b_c13*b_c136 - b_c13*g_S_y + b_c138*b_c14 - b_c14*g_S_y + b_c140*b_c15 + b_c142*b_c16 + b_c146*b_c6 - b_c15*g_S_y - b_c155*b_c29 - b_c156*b_c30 - b_c157*b_c31 - b_c158*b_c32 - b_c159*b_c23 - b_c16*g_S_y - b_c161*b_c28 + b_c164*omega_SN_S_z - b_c165*omega_SN_S_y + b_c23*g_S_z + b_c28*g_S_z + b_c29*g_S_z + b_c30*g_S_z + b_c31*g_S_z + b_c32*g_S_z - b_c6*g_S_y;
+    blk[72] = -I0_xx_H2O2*b_c166 - I0_xx_LH2*b_c166 - I0_xx_LOX*b_c166 + I0_zz_H2O2*b_c166 + I0_zz_LH2*b_c166 + I0_zz_LOX*b_c166 + T_S_y - b_c115*b_c6 - b_c12*b_c131 + b_c12*g_S_x - b_c13*b_c90 + b_c13*g_S_x - b_c14*b_c93 + b_c14*g_S_x - b_c15*b_c96 + b_c15*g_S_x + b_c155*b_c37 + b_c156*b_c39 + b_c157*b_c41 + b_c158*b_c35 + b_c159*b_c45 - b_c16*b_c99 + b_c16*g_S_x + b_c161*b_c49 + b_c165*omega_SN_S_x - b_c167*omega_SN_S_z - b_c35*g_S_z - b_c37*g_S_z - b_c39*g_S_z - b_c41*g_S_z - b_c45*g_S_z - b_c49*g_S_z + b_c6*g_S_x;
+    blk[73] = I0_xx_H2O2*b_c168 + I0_xx_LH2*b_c168 + I0_xx_LOX*b_c168 - I0_yy_H2O2*b_c168 - I0_yy_LH2*b_c168 - I0_yy_LOX*b_c168 + T_S_z + b_c115*b_c23 + b_c131*b_c28 - b_c136*b_c37 - b_c138*b_c39 - b_c140*b_c41 - b_c142*b_c35 - b_c146*b_c45 - b_c151*b_c49 - b_c164*omega_SN_S_x + b_c167*omega_SN_S_y - b_c23*g_S_x - b_c28*g_S_x + b_c29*b_c90 - b_c29*g_S_x + b_c30*b_c93 - b_c30*g_S_x + b_c31*b_c96 - b_c31*g_S_x + b_c32*b_c99 - b_c32*g_S_x + b_c35*g_S_y + b_c37*g_S_y + b_c39*g_S_y + b_c41*g_S_y + b_c45*g_S_y + b_c49*g_S_y;
+    blk[74] = -b_c116*b_c4 + b_c153*b_c43 - b_c160*b_c43 + b_c4*b_c86 + tau_y_LH2_1;
+    blk[75] = -b_c116*b_c72 - b_c133*b_c3 + b_c147*b_c3 - b_c153*b_c71 + b_c160*b_c71 + b_c72*b_c86 + tau_z_LH2_1;
+    blk[76] = -b_c10*b_c132 + b_c10*b_c87 + b_c154*b_c47 - b_c162*b_c47 + tau_y_LOX_1;
+    blk[77] = -b_c132*b_c75 - b_c134*b_c9 + b_c152*b_c9 - b_c154*b_c74 + b_c162*b_c74 + b_c75*b_c87 + tau_z_LOX_1;
     blk[78] = C_NS_00*v_SN_S_x + C_NS_01*v_SN_S_y + C_NS_02*v_SN_S_z;
     blk[79] = C_NS_10*v_SN_S_x + C_NS_11*v_SN_S_y + C_NS_12*v_SN_S_z;
     blk[80] = C_NS_20*v_SN_S_x + C_NS_21*v_SN_S_y + C_NS_22*v_SN_S_z;
-    blk[81] = -b_c160*q_SN_1 - b_c161*omega_SN_S_y - b_c162*omega_SN_S_z;
-    blk[82] = b_c160*q_SN_0 + b_c161*omega_SN_S_z - b_c162*omega_SN_S_y;
-    blk[83] = b_c160*q_SN_3 + b_c163*q_SN_0 - b_c164*q_SN_1;
-    blk[84] = -b_c160*q_SN_2 + b_c163*q_SN_1 + b_c164*q_SN_0;
+    blk[81] = -b_c169*q_SN_1 - b_c170*omega_SN_S_y - b_c171*omega_SN_S_z;
+    blk[82] = b_c169*q_SN_0 + b_c170*omega_SN_S_z - b_c171*omega_SN_S_y;
+    blk[83] = b_c169*q_SN_3 + b_c172*q_SN_0 - b_c173*q_SN_1;
+    blk[84] = -b_c169*q_SN_2 + b_c172*q_SN_1 + b_c173*q_SN_0;
 }
 
 /*
@@ -674,6 +708,9 @@ int callisto_like_outputs(const double *x, const double *u, const double *p, dou
     double blk[NBLK], udot[CALLISTO_LIKE_N_SPEEDS];
     const int status = speeds_dot(x, u, p, blk, udot);
     {
+        const double rT_H2O2_x = 8.6;
+        const double rT_H2O2_y = 0.0;
+        const double rT_H2O2_z = 0.0;
         const double rT_LH2_x = 1.0;
         const double rT_LH2_y = 0.0;
         const double rT_LH2_z = 0.0;
@@ -715,6 +752,12 @@ int callisto_like_outputs(const double *x, const double *u, const double *p, dou
         const double h_LOX_1 = p[39];
         const double dl_LOX_1 = p[40];
         const double dh_LOX_1 = p[42];
+        const double m0_H2O2 = p[44];
+        const double h0_H2O2 = p[45];
+        const double I0_xx_H2O2 = p[46];
+        const double I0_yy_H2O2 = p[47];
+        const double I0_zz_H2O2 = p[48];
+        const double dh0_H2O2 = p[49];
         const double g_N_x = u[6];
         const double g_N_y = u[7];
         const double g_N_z = u[8];
@@ -761,138 +804,148 @@ int callisto_like_outputs(const double *x, const double *u, const double *p, dou
         const double g_S_x = C_NS_00*g_N_x + C_NS_10*g_N_y + C_NS_20*g_N_z;
         const double g_S_y = C_NS_01*g_N_x + C_NS_11*g_N_y + C_NS_21*g_N_z;
         const double g_S_z = C_NS_02*g_N_x + C_NS_12*g_N_y + C_NS_22*g_N_z;
-        const double o_c0 = m0_LH2 + m0_LOX + m_LH2_1 + m_LOX_1 + m_dry;
+        const double o_c0 = m0_H2O2 + m0_LH2 + m0_LOX + m_LH2_1 + m_LOX_1 + m_dry;
         const double o_c1 = (1.0/(o_c0));
-        const double o_c2 = h0_LH2 + rT_LH2_x;
-        const double o_c3 = h0_LOX + rT_LOX_x;
-        const double o_c4 = cos(theta_y_LH2_1);
-        const double o_c5 = cos(theta_z_LH2_1);
-        const double o_c6 = l_LH2_1*o_c5;
-        const double o_c7 = o_c4*o_c6;
-        const double o_c8 = h_LH2_1 - o_c7 + rT_LH2_x;
-        const double o_c9 = cos(theta_y_LOX_1);
-        const double o_c10 = cos(theta_z_LOX_1);
-        const double o_c11 = l_LOX_1*o_c10;
-        const double o_c12 = o_c11*o_c9;
-        const double o_c13 = h_LOX_1 - o_c12 + rT_LOX_x;
-        const double o_c14 = m0_LH2*o_c2 + m0_LOX*o_c3 + m_LH2_1*o_c8 + m_LOX_1*o_c13 + m_dry*r_DS_S_x;
-        const double o_c15 = o_c1*o_c14;
-        const double o_c16 = sin(theta_z_LH2_1);
-        const double o_c17 = l_LH2_1*o_c16;
-        const double o_c18 = o_c17 - rT_LH2_y;
-        const double o_c19 = -o_c18;
-        const double o_c20 = sin(theta_z_LOX_1);
-        const double o_c21 = l_LOX_1*o_c20;
-        const double o_c22 = o_c21 - rT_LOX_y;
-        const double o_c23 = -o_c22;
-        const double o_c24 = m0_LH2*rT_LH2_y + m0_LOX*rT_LOX_y + m_LH2_1*o_c19 + m_LOX_1*o_c23 + m_dry*r_DS_S_y;
-        const double o_c25 = o_c1*o_c24;
-        const double o_c26 = sin(theta_y_LH2_1);
-        const double o_c27 = o_c26*o_c6;
-        const double o_c28 = o_c27 + rT_LH2_z;
-        const double o_c29 = sin(theta_y_LOX_1);
-        const double o_c30 = o_c11*o_c29;
-        const double o_c31 = o_c30 + rT_LOX_z;
-        const double o_c32 = m0_LH2*rT_LH2_z + m0_LOX*rT_LOX_z + m_LH2_1*o_c28 + m_LOX_1*o_c31 + m_dry*r_DS_S_z;
-        const double o_c33 = o_c1*o_c32;
-        const double o_c34 = (1.0/2.0)*(omega_SN_S_x*omega_SN_S_x);
-        const double o_c35 = (1.0/2.0)*(omega_SN_S_y*omega_SN_S_y);
-        const double o_c36 = (1.0/2.0)*(omega_SN_S_z*omega_SN_S_z);
-        const double o_c37 = I_dry_xx*omega_SN_S_x + I_dry_xy*omega_SN_S_y + I_dry_xz*omega_SN_S_z;
-        const double o_c38 = I_dry_xy*omega_SN_S_x + I_dry_yy*omega_SN_S_y + I_dry_yz*omega_SN_S_z;
-        const double o_c39 = I_dry_xz*omega_SN_S_x + I_dry_yz*omega_SN_S_y + I_dry_zz*omega_SN_S_z;
-        const double o_c40 = dr_DS_S_x + omega_SN_S_y*r_DS_S_z - omega_SN_S_z*r_DS_S_y + v_SN_S_x;
-        const double o_c41 = dr_DS_S_y - omega_SN_S_x*r_DS_S_z + omega_SN_S_z*r_DS_S_x + v_SN_S_y;
-        const double o_c42 = dr_DS_S_z + omega_SN_S_x*r_DS_S_y - omega_SN_S_y*r_DS_S_x + v_SN_S_z;
-        const double o_c43 = dh0_LH2 + omega_SN_S_y*rT_LH2_z - omega_SN_S_z*rT_LH2_y + v_SN_S_x;
-        const double o_c44 = omega_SN_S_x*rT_LH2_y;
-        const double o_c45 = -o_c2*omega_SN_S_y + o_c44 + v_SN_S_z;
-        const double o_c46 = omega_SN_S_x*rT_LH2_z;
-        const double o_c47 = o_c2*omega_SN_S_z - o_c46 + v_SN_S_y;
-        const double o_c48 = dh0_LOX + omega_SN_S_y*rT_LOX_z - omega_SN_S_z*rT_LOX_y + v_SN_S_x;
-        const double o_c49 = omega_SN_S_x*rT_LOX_y;
-        const double o_c50 = -o_c3*omega_SN_S_y + o_c49 + v_SN_S_z;
-        const double o_c51 = omega_SN_S_x*rT_LOX_z;
-        const double o_c52 = o_c3*omega_SN_S_z - o_c51 + v_SN_S_y;
-        const double o_c53 = -v_SN_S_y;
-        const double o_c54 = dl_LH2_1*o_c16 + dtheta_z_LH2_1*o_c6;
-        const double o_c55 = -o_c28*omega_SN_S_x - o_c53 - o_c54 + o_c8*omega_SN_S_z;
-        const double o_c56 = dl_LH2_1*o_c5;
-        const double o_c57 = dtheta_z_LH2_1*o_c17;
-        const double o_c58 = dh_LH2_1 + dtheta_y_LH2_1*o_c27 - o_c4*o_c56 + o_c4*o_c57;
-        const double o_c59 = -o_c19*omega_SN_S_z + o_c28*omega_SN_S_y + o_c58 + v_SN_S_x;
-        const double o_c60 = dtheta_y_LH2_1*o_c7 + o_c26*o_c56 - o_c26*o_c57;
-        const double o_c61 = o_c19*omega_SN_S_x + o_c60 - o_c8*omega_SN_S_y + v_SN_S_z;
-        const double o_c62 = dl_LOX_1*o_c20 + dtheta_z_LOX_1*o_c11;
-        const double o_c63 = o_c13*omega_SN_S_z - o_c31*omega_SN_S_x - o_c53 - o_c62;
-        const double o_c64 = dl_LOX_1*o_c10;
-        const double o_c65 = dtheta_z_LOX_1*o_c21;
-        const double o_c66 = dh_LOX_1 + dtheta_y_LOX_1*o_c30 - o_c64*o_c9 + o_c65*o_c9;
-        const double o_c67 = -o_c23*omega_SN_S_z + o_c31*omega_SN_S_y + o_c66 + v_SN_S_x;
-        const double o_c68 = dtheta_y_LOX_1*o_c12 + o_c29*o_c64 - o_c29*o_c65;
-        const double o_c69 = -o_c13*omega_SN_S_y + o_c23*omega_SN_S_x + o_c68 + v_SN_S_z;
-        const double o_c70 = m0_LH2*o_c47 + m0_LOX*o_c52 + m_LH2_1*o_c55 + m_LOX_1*o_c63 + m_dry*o_c41;
-        const double o_c71 = m0_LH2*o_c43 + m0_LOX*o_c48 + m_LH2_1*o_c59 + m_LOX_1*o_c67 + m_dry*o_c40;
-        const double o_c72 = m0_LH2*o_c45 + m0_LOX*o_c50 + m_LH2_1*o_c61 + m_LOX_1*o_c69 + m_dry*o_c42;
-        const double o_c73 = -o_c25;
-        const double o_c74 = o_c73 + rT_LH2_y;
-        const double o_c75 = -o_c33;
-        const double o_c76 = o_c75 + rT_LH2_z;
-        const double o_c77 = o_c73 + rT_LOX_y;
-        const double o_c78 = o_c75 + rT_LOX_z;
-        const double o_c79 = o_c28 + o_c75;
-        const double o_c80 = -o_c18 - o_c25;
-        const double o_c81 = o_c31 + o_c75;
-        const double o_c82 = -o_c22 - o_c25;
-        const double o_c83 = o_c73 + r_DS_S_y;
-        const double o_c84 = o_c75 + r_DS_S_z;
-        const double o_c85 = I0_xx_LH2*omega_SN_S_x + I0_xx_LOX*omega_SN_S_x + m0_LH2*(o_c45*o_c74 - o_c47*o_c76) + m0_LOX*(o_c50*o_c77 - o_c52*o_c78) + m_LH2_1*(-o_c55*o_c79 + o_c61*o_c80) + m_LOX_1*(-o_c63*o_c81 + o_c69*o_c82) + m_dry*(-o_c41*o_c84 + o_c42*o_c83) + o_c37;
-        const double o_c86 = -o_c15;
-        const double o_c87 = o_c2 + o_c86;
-        const double o_c88 = o_c3 + o_c86;
-        const double o_c89 = o_c8 + o_c86;
-        const double o_c90 = o_c13 + o_c86;
-        const double o_c91 = o_c86 + r_DS_S_x;
-        const double o_c92 = I0_zz_LH2*omega_SN_S_z + I0_zz_LOX*omega_SN_S_z + m0_LH2*(-o_c43*o_c74 + o_c47*o_c87) + m0_LOX*(-o_c48*o_c77 + o_c52*o_c88) + m_LH2_1*(o_c55*o_c89 - o_c59*o_c80) + m_LOX_1*(o_c63*o_c90 - o_c67*o_c82) + m_dry*(-o_c40*o_c83 + o_c41*o_c91) + o_c39;
-        const double o_c93 = I0_yy_LH2*omega_SN_S_y + I0_yy_LOX*omega_SN_S_y + m0_LH2*(o_c43*o_c76 - o_c45*o_c87) + m0_LOX*(o_c48*o_c78 - o_c50*o_c88) + m_LH2_1*(o_c59*o_c79 - o_c61*o_c89) + m_LOX_1*(o_c67*o_c81 - o_c69*o_c90) + m_dry*(o_c40*o_c84 - o_c42*o_c91) + o_c38;
-        const double o_c94 = dv_SN_S_x - g_S_x + omega_SN_S_y*v_SN_S_z - omega_SN_S_z*v_SN_S_y;
+        const double o_c2 = h0_H2O2 + rT_H2O2_x;
+        const double o_c3 = h0_LH2 + rT_LH2_x;
+        const double o_c4 = h0_LOX + rT_LOX_x;
+        const double o_c5 = cos(theta_y_LH2_1);
+        const double o_c6 = cos(theta_z_LH2_1);
+        const double o_c7 = l_LH2_1*o_c6;
+        const double o_c8 = o_c5*o_c7;
+        const double o_c9 = h_LH2_1 - o_c8 + rT_LH2_x;
+        const double o_c10 = cos(theta_y_LOX_1);
+        const double o_c11 = cos(theta_z_LOX_1);
+        const double o_c12 = l_LOX_1*o_c11;
+        const double o_c13 = o_c10*o_c12;
+        const double o_c14 = h_LOX_1 - o_c13 + rT_LOX_x;
+        const double o_c15 = m0_H2O2*o_c2 + m0_LH2*o_c3 + m0_LOX*o_c4 + m_LH2_1*o_c9 + m_LOX_1*o_c14 + m_dry*r_DS_S_x;
+        const double o_c16 = o_c1*o_c15;
+        const double o_c17 = sin(theta_z_LH2_1);
+        const double o_c18 = l_LH2_1*o_c17;
+        const double o_c19 = o_c18 - rT_LH2_y;
+        const double o_c20 = -o_c19;
+        const double o_c21 = sin(theta_z_LOX_1);
+        const double o_c22 = l_LOX_1*o_c21;
+        const double o_c23 = o_c22 - rT_LOX_y;
+        const double o_c24 = -o_c23;
+        const double o_c25 = m0_H2O2*rT_H2O2_y + m0_LH2*rT_LH2_y + m0_LOX*rT_LOX_y + m_LH2_1*o_c20 + m_LOX_1*o_c24 + m_dry*r_DS_S_y;
+        const double o_c26 = o_c1*o_c25;
+        const double o_c27 = sin(theta_y_LH2_1);
+        const double o_c28 = o_c27*o_c7;
+        const double o_c29 = o_c28 + rT_LH2_z;
+        const double o_c30 = sin(theta_y_LOX_1);
+        const double o_c31 = o_c12*o_c30;
+        const double o_c32 = o_c31 + rT_LOX_z;
+        const double o_c33 = m0_H2O2*rT_H2O2_z + m0_LH2*rT_LH2_z + m0_LOX*rT_LOX_z + m_LH2_1*o_c29 + m_LOX_1*o_c32 + m_dry*r_DS_S_z;
+        const double o_c34 = o_c1*o_c33;
+        const double o_c35 = (1.0/2.0)*(omega_SN_S_x*omega_SN_S_x);
+        const double o_c36 = (1.0/2.0)*(omega_SN_S_y*omega_SN_S_y);
+        const double o_c37 = (1.0/2.0)*(omega_SN_S_z*omega_SN_S_z);
+        const double o_c38 = I_dry_xx*omega_SN_S_x + I_dry_xy*omega_SN_S_y + I_dry_xz*omega_SN_S_z;
+        const double o_c39 = I_dry_xy*omega_SN_S_x + I_dry_yy*omega_SN_S_y + I_dry_yz*omega_SN_S_z;
+        const double o_c40 = I_dry_xz*omega_SN_S_x + I_dry_yz*omega_SN_S_y + I_dry_zz*omega_SN_S_z;
+        const double o_c41 = dr_DS_S_x + omega_SN_S_y*r_DS_S_z - omega_SN_S_z*r_DS_S_y + v_SN_S_x;
+        const double o_c42 = dr_DS_S_y - omega_SN_S_x*r_DS_S_z + omega_SN_S_z*r_DS_S_x + v_SN_S_y;
+        const double o_c43 = dr_DS_S_z + omega_SN_S_x*r_DS_S_y - omega_SN_S_y*r_DS_S_x + v_SN_S_z;
+        const double o_c44 = dh0_H2O2 + omega_SN_S_y*rT_H2O2_z - omega_SN_S_z*rT_H2O2_y + v_SN_S_x;
+        const double o_c45 = omega_SN_S_x*rT_H2O2_y;
+        const double o_c46 = -o_c2*omega_SN_S_y + o_c45 + v_SN_S_z;
+        const double o_c47 = omega_SN_S_x*rT_H2O2_z;
+        const double o_c48 = o_c2*omega_SN_S_z - o_c47 + v_SN_S_y;
+        const double o_c49 = dh0_LH2 + omega_SN_S_y*rT_LH2_z - omega_SN_S_z*rT_LH2_y + v_SN_S_x;
+        const double o_c50 = omega_SN_S_x*rT_LH2_y;
+        const double o_c51 = -o_c3*omega_SN_S_y + o_c50 + v_SN_S_z;
+        const double o_c52 = omega_SN_S_x*rT_LH2_z;
+        const double o_c53 = o_c3*omega_SN_S_z - o_c52 + v_SN_S_y;
+        const double o_c54 = dh0_LOX + omega_SN_S_y*rT_LOX_z - omega_SN_S_z*rT_LOX_y + v_SN_S_x;
+        const double o_c55 = omega_SN_S_x*rT_LOX_y;
+        const double o_c56 = -o_c4*omega_SN_S_y + o_c55 + v_SN_S_z;
+        const double o_c57 = omega_SN_S_x*rT_LOX_z;
+        const double o_c58 = o_c4*omega_SN_S_z - o_c57 + v_SN_S_y;
+        const double o_c59 = -v_SN_S_y;
+        const double o_c60 = dl_LH2_1*o_c17 + dtheta_z_LH2_1*o_c7;
+        const double o_c61 = -o_c29*omega_SN_S_x - o_c59 - o_c60 + o_c9*omega_SN_S_z;
+        const double o_c62 = dl_LH2_1*o_c6;
+        const double o_c63 = dtheta_z_LH2_1*o_c18;
+        const double o_c64 = dh_LH2_1 + dtheta_y_LH2_1*o_c28 - o_c5*o_c62 + o_c5*o_c63;
+        const double o_c65 = -o_c20*omega_SN_S_z + o_c29*omega_SN_S_y + o_c64 + v_SN_S_x;
+        const double o_c66 = dtheta_y_LH2_1*o_c8 + o_c27*o_c62 - o_c27*o_c63;
+        const double o_c67 = o_c20*omega_SN_S_x + o_c66 - o_c9*omega_SN_S_y + v_SN_S_z;
+        const double o_c68 = dl_LOX_1*o_c21 + dtheta_z_LOX_1*o_c12;
+        const double o_c69 = o_c14*omega_SN_S_z - o_c32*omega_SN_S_x - o_c59 - o_c68;
+        const double o_c70 = dl_LOX_1*o_c11;
+        const double o_c71 = dtheta_z_LOX_1*o_c22;
+        const double o_c72 = dh_LOX_1 + dtheta_y_LOX_1*o_c31 - o_c10*o_c70 + o_c10*o_c71;
+        const double o_c73 = -o_c24*omega_SN_S_z + o_c32*omega_SN_S_y + o_c72 + v_SN_S_x;
+        const double o_c74 = dtheta_y_LOX_1*o_c13 + o_c30*o_c70 - o_c30*o_c71;
+        const double o_c75 = -o_c14*omega_SN_S_y + o_c24*omega_SN_S_x + o_c74 + v_SN_S_z;
+        const double o_c76 = m0_H2O2*o_c48 + m0_LH2*o_c53 + m0_LOX*o_c58 + m_LH2_1*o_c61 + m_LOX_1*o_c69 + m_dry*o_c42;
+        const double o_c77 = m0_H2O2*o_c44 + m0_LH2*o_c49 + m0_LOX*o_c54 + m_LH2_1*o_c65 + m_LOX_1*o_c73 + m_dry*o_c41;
+        const double o_c78 = m0_H2O2*o_c46 + m0_LH2*o_c51 + m0_LOX*o_c56 + m_LH2_1*o_c67 + m_LOX_1*o_c75 + m_dry*o_c43;
+        const double o_c79 = -o_c26;
+        const double o_c80 = o_c79 + rT_H2O2_y;
+        const double o_c81 = -o_c34;
+        const double o_c82 = o_c81 + rT_H2O2_z;
+        const double o_c83 = o_c79 + rT_LH2_y;
+        const double o_c84 = o_c81 + rT_LH2_z;
+        const double o_c85 = o_c79 + rT_LOX_y;
+        const double o_c86 = o_c81 + rT_LOX_z;
+        const double o_c87 = o_c29 + o_c81;
+        const double o_c88 = -o_c19 - o_c26;
+        const double o_c89 = o_c32 + o_c81;
+        const double o_c90 = -o_c23 - o_c26;
+        const double o_c91 = o_c79 + r_DS_S_y;
+        const double o_c92 = o_c81 + r_DS_S_z;
+        const double o_c93 = I0_xx_H2O2*omega_SN_S_x + I0_xx_LH2*omega_SN_S_x + I0_xx_LOX*omega_SN_S_x + m0_H2O2*(o_c46*o_c80 - o_c48*o_c82) + m0_LH2*(o_c51*o_c83 - o_c53*o_c84) + m0_LOX*(o_c56*o_c85 - o_c58*o_c86) + m_LH2_1*(-o_c61*o_c87 + o_c67*o_c88) + m_LOX_1*(-o_c69*o_c89 + o_c75*o_c90) + m_dry*(-o_c42*o_c92 + o_c43*o_c91) + o_c38;
+        const double o_c94 = -o_c16;
+        const double o_c95 = o_c2 + o_c94;
+        const double o_c96 = o_c3 + o_c94;
+        const double o_c97 = o_c4 + o_c94;
+        const double o_c98 = o_c9 + o_c94;
+        const double o_c99 = o_c14 + o_c94;
+        const double o_c100 = o_c94 + r_DS_S_x;
+        const double o_c101 = I0_zz_H2O2*omega_SN_S_z + I0_zz_LH2*omega_SN_S_z + I0_zz_LOX*omega_SN_S_z + m0_H2O2*(-o_c44*o_c80 + o_c48*o_c95) + m0_LH2*(-o_c49*o_c83 + o_c53*o_c96) + m0_LOX*(-o_c54*o_c85 + o_c58*o_c97) + m_LH2_1*(o_c61*o_c98 - o_c65*o_c88) + m_LOX_1*(o_c69*o_c99 - o_c73*o_c90) + m_dry*(o_c100*o_c42 - o_c41*o_c91) + o_c40;
+        const double o_c102 = I0_yy_H2O2*omega_SN_S_y + I0_yy_LH2*omega_SN_S_y + I0_yy_LOX*omega_SN_S_y + m0_H2O2*(o_c44*o_c82 - o_c46*o_c95) + m0_LH2*(o_c49*o_c84 - o_c51*o_c96) + m0_LOX*(o_c54*o_c86 - o_c56*o_c97) + m_LH2_1*(o_c65*o_c87 - o_c67*o_c98) + m_LOX_1*(o_c73*o_c89 - o_c75*o_c99) + m_dry*(-o_c100*o_c43 + o_c41*o_c92) + o_c39;
+        const double o_c103 = dv_SN_S_x - g_S_x + omega_SN_S_y*v_SN_S_z - omega_SN_S_z*v_SN_S_y;
 
         y[0] = o_c0;
-        y[1] = o_c15;
-        y[2] = o_c25;
-        y[3] = o_c33;
-        y[4] = I0_xx_LH2*o_c34 + I0_xx_LOX*o_c34 + I0_yy_LH2*o_c35 + I0_yy_LOX*o_c35 + I0_zz_LH2*o_c36 + I0_zz_LOX*o_c36 + (1.0/2.0)*m0_LH2*((o_c43*o_c43) + (o_c45*o_c45) + (o_c47*o_c47)) + (1.0/2.0)*m0_LOX*((o_c48*o_c48) + (o_c50*o_c50) + (o_c52*o_c52)) + (1.0/2.0)*m_LH2_1*((o_c55*o_c55) + (o_c59*o_c59) + (o_c61*o_c61)) + (1.0/2.0)*m_LOX_1*((o_c63*o_c63) + (o_c67*o_c67) + (o_c69*o_c69)) + (1.0/2.0)*m_dry*((o_c40*o_c40) + (o_c41*o_c41) + (o_c42*o_c42)) + (1.0/2.0)*o_c37*omega_SN_S_x + (1.0/2.0)*o_c38*omega_SN_S_y + (1.0/2.0)*o_c39*omega_SN_S_z;
-        y[5] = -g_S_x*o_c14 - g_S_y*o_c24 - g_S_z*o_c32 - o_c0*(r_SN_N_x*(C_NS_00*g_S_x + C_NS_01*g_S_y + C_NS_02*g_S_z) + r_SN_N_y*(C_NS_10*g_S_x + C_NS_11*g_S_y + C_NS_12*g_S_z) + r_SN_N_z*(C_NS_20*g_S_x + C_NS_21*g_S_y + C_NS_22*g_S_z));
-        y[6] = C_NS_00*o_c71 + C_NS_01*o_c70 + C_NS_02*o_c72;
-        y[7] = C_NS_10*o_c71 + C_NS_11*o_c70 + C_NS_12*o_c72;
-        y[8] = C_NS_20*o_c71 + C_NS_21*o_c70 + C_NS_22*o_c72;
-        y[9] = C_NS_00*o_c85 + C_NS_01*o_c93 + C_NS_02*o_c92;
-        y[10] = C_NS_10*o_c85 + C_NS_11*o_c93 + C_NS_12*o_c92;
-        y[11] = C_NS_20*o_c85 + C_NS_21*o_c93 + C_NS_22*o_c92;
-        y[12] = o_c94;
+        y[1] = o_c16;
+        y[2] = o_c26;
+        y[3] = o_c34;
+        y[4] = I0_xx_H2O2*o_c35 + I0_xx_LH2*o_c35 + I0_xx_LOX*o_c35 + I0_yy_H2O2*o_c36 + I0_yy_LH2*o_c36 + I0_yy_LOX*o_c36 + I0_zz_H2O2*o_c37 + I0_zz_LH2*o_c37 + I0_zz_LOX*o_c37 + (1.0/2.0)*m0_H2O2*((o_c44*o_c44) + (o_c46*o_c46) + (o_c48*o_c48)) + (1.0/2.0)*m0_LH2*((o_c49*o_c49) + (o_c51*o_c51) + (o_c53*o_c53)) + (1.0/2.0)*m0_LOX*((o_c54*o_c54) + (o_c56*o_c56) + (o_c58*o_c58)) + (1.0/2.0)*m_LH2_1*((o_c61*o_c61) + (o_c65*o_c65) + (o_c67*o_c67)) + (1.0/2.0)*m_LOX_1*((o_c69*o_c69) + (o_c73*o_c73) + (o_c75*o_c75)) + (1.0/2.0)*m_dry*((o_c41*o_c41) + (o_c42*o_c42) + (o_c43*o_c43)) + (1.0/2.0)*o_c38*omega_SN_S_x + (1.0/2.0)*o_c39*omega_SN_S_y + (1.0/2.0)*o_c40*omega_SN_S_z;
+        y[5] = -g_S_x*o_c15 - g_S_y*o_c25 - g_S_z*o_c33 - o_c0*(r_SN_N_x*(C_NS_00*g_S_x + C_NS_01*g_S_y + C_NS_02*g_S_z) + r_SN_N_y*(C_NS_10*g_S_x + C_NS_11*g_S_y + C_NS_12*g_S_z) + r_SN_N_z*(C_NS_20*g_S_x + C_NS_21*g_S_y + C_NS_22*g_S_z));
+        y[6] = C_NS_00*o_c77 + C_NS_01*o_c76 + C_NS_02*o_c78;
+        y[7] = C_NS_10*o_c77 + C_NS_11*o_c76 + C_NS_12*o_c78;
+        y[8] = C_NS_20*o_c77 + C_NS_21*o_c76 + C_NS_22*o_c78;
+        y[9] = C_NS_00*o_c93 + C_NS_01*o_c102 + C_NS_02*o_c101;
+        y[10] = C_NS_10*o_c93 + C_NS_11*o_c102 + C_NS_12*o_c101;
+        y[11] = C_NS_20*o_c93 + C_NS_21*o_c102 + C_NS_22*o_c101;
+        y[12] = o_c103;
         y[13] = dv_SN_S_y - g_S_y - omega_SN_S_x*v_SN_S_z + omega_SN_S_z*v_SN_S_x;
         y[14] = dv_SN_S_z - g_S_z + omega_SN_S_x*v_SN_S_y - omega_SN_S_y*v_SN_S_x;
         y[15] = domega_SN_S_x;
         y[16] = domega_SN_S_y;
         y[17] = domega_SN_S_z;
-        y[18] = domega_SN_S_y*rT_LH2_z - domega_SN_S_z*rT_LH2_y + o_c94 + omega_SN_S_y*(o_c44 - omega_SN_S_y*rT_LH2_x) - omega_SN_S_z*(-o_c46 + omega_SN_S_z*rT_LH2_x);
-        y[19] = domega_SN_S_y*rT_LOX_z - domega_SN_S_z*rT_LOX_y + o_c94 + omega_SN_S_y*(o_c49 - omega_SN_S_y*rT_LOX_x) - omega_SN_S_z*(-o_c51 + omega_SN_S_z*rT_LOX_x);
-        y[20] = theta_y_LH2_1;
-        y[21] = theta_z_LH2_1;
-        y[22] = o_c8;
-        y[23] = o_c19;
-        y[24] = o_c28;
-        y[25] = o_c58;
-        y[26] = -o_c54;
-        y[27] = o_c60;
-        y[28] = theta_y_LOX_1;
-        y[29] = theta_z_LOX_1;
-        y[30] = o_c13;
-        y[31] = o_c23;
-        y[32] = o_c31;
-        y[33] = o_c66;
-        y[34] = -o_c62;
-        y[35] = o_c68;
+        y[18] = domega_SN_S_y*rT_LH2_z - domega_SN_S_z*rT_LH2_y + o_c103 + omega_SN_S_y*(o_c50 - omega_SN_S_y*rT_LH2_x) - omega_SN_S_z*(-o_c52 + omega_SN_S_z*rT_LH2_x);
+        y[19] = domega_SN_S_y*rT_LOX_z - domega_SN_S_z*rT_LOX_y + o_c103 + omega_SN_S_y*(o_c55 - omega_SN_S_y*rT_LOX_x) - omega_SN_S_z*(-o_c57 + omega_SN_S_z*rT_LOX_x);
+        y[20] = domega_SN_S_y*rT_H2O2_z - domega_SN_S_z*rT_H2O2_y + o_c103 + omega_SN_S_y*(o_c45 - omega_SN_S_y*rT_H2O2_x) - omega_SN_S_z*(-o_c47 + omega_SN_S_z*rT_H2O2_x);
+        y[21] = theta_y_LH2_1;
+        y[22] = theta_z_LH2_1;
+        y[23] = o_c9;
+        y[24] = o_c20;
+        y[25] = o_c29;
+        y[26] = o_c64;
+        y[27] = -o_c60;
+        y[28] = o_c66;
+        y[29] = theta_y_LOX_1;
+        y[30] = theta_z_LOX_1;
+        y[31] = o_c14;
+        y[32] = o_c24;
+        y[33] = o_c32;
+        y[34] = o_c72;
+        y[35] = -o_c68;
+        y[36] = o_c74;
     }
     return status;
 }
