@@ -17,7 +17,8 @@ Signal = Callable[[float], np.ndarray]
 
 _TOP = ("vehicle", "backend", "integrator", "duration", "start_time", "step", "sample_every",
         "rtol", "atol", "gravity_N", "force_S", "torque_S", "damping", "initial", "output",
-        "description", "suppression", "monitor", "phases", "propulsion", "gnc", "stop")
+        "description", "suppression", "monitor", "phases", "propulsion", "gnc", "stop",
+        "environment")
 _INITIAL = ("position", "quaternion", "velocity", "angular_rate_deg_s", "angles_deg",
             "rates_deg_s")
 _DAMPING = ("default", "modes", "ratio")
@@ -66,7 +67,11 @@ class Scenario:
     gnc: Callable | None = None  # controller(t, sensors, options) -> commands, at gnc_rate
     gnc_rate: float = 0.0  # Hz
     gnc_options: dict = field(default_factory=dict)
-    stop: Callable | None = None  # stop(t, x, y) -> bool, checked every step
+    stop: Callable | None = None  # stop(t, x, y, model) -> bool, checked every step
+    # environment(model, spec, options) -> env(t, x) -> dict with optional gravity_N, force_S,
+    # torque_S (added to the constant/time signals), evaluated at every integration stage
+    environment: Callable | None = None
+    environment_options: dict = field(default_factory=dict)
 
 
 def constant(v) -> Signal:
@@ -268,6 +273,13 @@ def _propulsion(doc: Map, sc: Scenario, base: Path) -> None:
         if opts is not None and not isinstance(opts, dict):
             g.fail("options", opts, "a mapping passed to the controller")
         sc.gnc_options = dict(opts or {})
+    env = doc.mapping("environment", ("python", "options"), ("python",))
+    if env is not None:
+        sc.environment = _python_callable(env, "python", env.string("python"), base)
+        opts = env.get("options")
+        if opts is not None and not isinstance(opts, dict):
+            env.fail("options", opts, "a mapping passed to the environment model")
+        sc.environment_options = dict(opts or {})
     st = doc.get("stop")
     if st is not None:
         sm = doc.mapping("stop", ("python",), ("python",))

@@ -107,6 +107,8 @@ class Simulation:
         self.extra_force = np.zeros(3)
         self.extra_torque = np.zeros(3)
         self.controller = (sc.gnc(m, self.spec, sc.gnc_options) if sc.gnc is not None else None)
+        self.environment = (sc.environment(m, self.spec, sc.environment_options)
+                            if sc.environment is not None else None)
 
     def _fixed_gamma(self, tag: str, tank, number: str):
         """Damping ratio of a mode: scenario, then vehicle file; None = correlation/zero."""
@@ -135,6 +137,11 @@ class Simulation:
         u[0:3] = F + sc.force_S(t) + self.extra_force
         u[3:6] = T + sc.torque_S(t) + self.extra_torque
         u[6:9] = sc.gravity_N(t)
+        if self.environment is not None:
+            env = self.environment(t, x)
+            u[0:3] += env.get("force_S", 0.0)
+            u[3:6] += env.get("torque_S", 0.0)
+            u[6:9] += env.get("gravity_N", 0.0)
         self.laws.torques(x, u)
         return u, p
 
