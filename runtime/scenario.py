@@ -110,8 +110,15 @@ def _python_callable(node: Map, key: str, ref: str, base: Path) -> Callable:
 
 def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
+    return scenario_from_document(read_document(path, str(path)), path)
+
+
+def scenario_from_document(raw, path: str | Path) -> Scenario:
+    """A scenario from its parsed YAML document (e.g. a dispersed copy in a campaign); `path`
+    names the file in messages and is the folder relative paths resolve from."""
+    path = Path(path)
     file = str(path)
-    doc = Map(file, "", read_document(path, file), _TOP, ("vehicle",))
+    doc = Map(file, "", raw, _TOP, ("vehicle",))
     base = path.resolve().parent
     vehicle = (base / doc.string("vehicle")).resolve()
     if not vehicle.is_file():
