@@ -13,8 +13,15 @@
 #   kinematic viscosity 8.6e-7 m^2/s [estimate]), no slosh modes.
 # Dry body: estimates (§7.2: dry 1.7-2.0 t; ~13.5 m long slender body, diameter ~1.1 m).
 # Propulsion [estimate]: one 40 kN LOX/LH2 engine (MR 5.0, Isp 360 s average of SL/vac,
-#   throttle 40-100 %, +-7 deg TVC) and four 100 N H2O2 RCS thrusters (Isp 150 s) for roll and
-#   settling; the fins and aerodynamics are part of the scenario's environment model.
+#   throttle 40-100 %, +-7 deg TVC) and eight 200 N H2O2 RCS thrusters (Isp 150 s) in the
+#   equipment bay at x = 9 m: four firing radially outwards (pitch and yaw, about 800 N m about
+#   the CoM each, enough to turn the vehicle by ~70 deg in ~10 s in coast) and four
+#   tangential ones in pairs for roll (CALLISTO has four H2O2 thrusters; the radial quad is
+#   added so the coast flips of the return-to-launch-site case, scenarios/callisto_rtls.yaml,
+#   have pitch and yaw authority). The fins and aerodynamics are part of the scenario's
+#   environment model (scenarios/gnc/callisto.py).
+# H2O2 sphere radius 0.21 m (38.8 l, 56 % full): 0.20 m hit a rounding edge of the Ritz
+#   solver's range check at the top of the fill table (depth(volume(h)) > h by 1 ulp).
 name: callisto_like
 description: "CALLISTO-like LOX/LH2 VTVL demonstrator at lift-off: 2 stacked capsule tanks (1 mode, draining), H2O2 RCS"
 
@@ -40,7 +47,7 @@ tanks:
     position: [8.6, 0.0, 0.0]
     fluid: {name: H2O2, density: 1390.0, viscosity: 8.6e-7}
     slosh_modes: 0
-    geometry: {shape: sphere, radius: 0.2}
+    geometry: {shape: sphere, radius: 0.21}
     liquid_mass: 30.0
 
 engines:
@@ -58,15 +65,19 @@ engines:
 
 thrusters:
   - name: rcs
-    thrust: 100.0
+    thrust: 200.0
     isp: 150.0
     feed:
       propellant: [[H2O2]]
     units:
-      - {position: [9.0, 0.55, 0.0], direction: [0.0, 0.0, 1.0]}    # torque about +x (with 2)
-      - {position: [9.0, -0.55, 0.0], direction: [0.0, 0.0, -1.0]}  # torque about +x (with 1)
-      - {position: [9.0, 0.55, 0.0], direction: [0.0, 0.0, -1.0]}   # torque about -x (with 4)
-      - {position: [9.0, -0.55, 0.0], direction: [0.0, 0.0, 1.0]}   # torque about -x (with 3)
+      - {position: [9.0, 0.0, 0.55], direction: [0.0, 0.0, 1.0]}    # 1: pitch -y (about y)
+      - {position: [9.0, 0.0, -0.55], direction: [0.0, 0.0, -1.0]}  # 2: pitch +y
+      - {position: [9.0, 0.55, 0.0], direction: [0.0, 1.0, 0.0]}    # 3: yaw +z (about z)
+      - {position: [9.0, -0.55, 0.0], direction: [0.0, -1.0, 0.0]}  # 4: yaw -z
+      - {position: [9.0, 0.55, 0.0], direction: [0.0, 0.0, 1.0]}    # 5: roll +x (with 6)
+      - {position: [9.0, -0.55, 0.0], direction: [0.0, 0.0, -1.0]}  # 6: roll +x (with 5)
+      - {position: [9.0, 0.55, 0.0], direction: [0.0, 0.0, -1.0]}   # 7: roll -x (with 8)
+      - {position: [9.0, -0.55, 0.0], direction: [0.0, 0.0, 1.0]}   # 8: roll -x (with 7)
 
 initial:
   quaternion: [1.0, 0.0, 0.0, 0.0]
