@@ -1,0 +1,296 @@
+"""Monte-Carlo campaigns (runtime/campaign.py, docs/campaigns.md): reproducibility across
+executors, resume after an interruption, failed runs, the distributions of the draws, and
+clear errors for bad campaign files."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import yaml
+from scipy import stats
+
+from generator.schema import InputError
+from runtime.campaign import load_campaign, run_campaign
+from runtime.cli import main
+from tests.conftest import ROOT
+
+SCENARIO = ROOT / "scenarios" / "one_tank_thrust.yaml"
+M_LIQUID = 552.7946433  # kg, one_tank's liquid (vehicles/one_tank.yaml)
+
+# Short runs (0.6 s simulated, 30 RK4 steps) keep the whole file fast; the dispersions touch
+# both documents, a list element, a created mapping (`set`) and all three distributions.
+BASE_SET = {
+    "scenario.duration": 0.6,
+    "scenario.step": 0.02,
+    "scenario.damping": {"ratio": 0.01},
+    "scenario.initial": {"angles_deg": {"fuel_1": [5.0, 0.0]}},
+    "vehicle.tanks[0].liquid": None,
+}
+BASE_DISPERSIONS = [
+    {"path": "vehicle.dry.mass", "distribution": "normal", "std": 5.0},
+    {"path": "vehicle.dry.com[1]", "distribution": "uniform", "apply": "add", "low": -0.005,
+     "high": 0.005},
+    {"path": "vehicle.tanks[0].fixed.mass", "distribution": "normal", "apply": "scale",
+     "std": 0.02},
+    {"path": "scenario.damping.ratio", "distribution": "truncated_normal", "mean": 0.01,
+     "std": 0.004, "low": 0.001, "high": 0.03},
+    {"path": "scenario.initial.angles_deg.fuel_1[0]", "distribution": "normal", "std": 1.0},
+    {"path": "scenario.force_S[2]", "distribution": "normal", "apply": "add", "std": 10.0},
+]
+
+
+def write_campaign(folder: Path, name: str = "campaign.yaml", **fields) -> Path:
+    doc = {"scenario": str(SCENARIO), "runs": 6, "seed": 1234, "set": dict(BASE_SET),
+           "dispersions": list(BASE_DISPERSIONS), "series": {"every": 5}}
+    doc.update(fields)
+    path = folder / name
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def table(out: Path):
+    return pq.read_table(out / "results.parquet")
+
+
+def without_wall(t):
+    return t.drop_columns(["wall_s"])
+
+
+def test_shipped_campaign_file_loads():
+    plan = load_campaign(ROOT / "scenarios" / "campaign_one_tank.yaml")
+    assert plan.runs == 100 and len(plan.dispersions) == 8
+    assert plan.columns[0] == "vehicle.dry.mass"
+    assert plan.nominal[0] == 500.0  # read from vehicles/one_tank.yaml, not hard-wired
+
+
+# --- 1. same seed, same results, whatever the executor ---------------------------------------
+def test_same_seed_same_results_serial_pool_and_dask(tmp_path):
+    from distributed import LocalCluster
+
+    path = write_campaign(tmp_path)
+    plan = load_campaign(path)
+    serial = run_campaign(plan, tmp_path / "serial", workers=1, progress=False, plots=False)
+    pool = run_campaign(plan, tmp_path / "pool", workers=2, progress=False, plots=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster:
+        dask = run_campaign(plan, tmp_path / "dask", scheduler=cluster.scheduler_address,
+                            progress=False, plots=False)
+    ref = table(serial.out)
+    assert ref.num_rows == 6 and ref.column("status").to_pylist() == ["ok"] * 6
+    assert ref.column("run").to_pylist() == list(range(6))
+    for other in (pool, dask):
+        assert sorted(other.computed) == list(range(6))
+        assert without_wall(table(other.out)).equals(without_wall(ref))
+        for i in range(6):
+            a = np.load(serial.out / "series" / f"run_{i:06d}.npz")
+            b = np.load(other.out / "series" / f"run_{i:06d}.npz")
+            assert list(a["names"]) == list(b["names"])
+            for n in a["names"]:
+                np.testing.assert_array_equal(a[n], b[n])
+    # Not vacuous: the inputs are run i's own draws, they vary, and they drive the results.
+    for i in range(6):
+        assert [ref.column(c)[i].as_py() for c in plan.columns] == plan.draws(i)
+    masses = ref.column("vehicle.dry.mass").to_pylist()
+    assert len(set(masses)) == 6
+    finals = ref.column("m_total_final").to_pylist()
+    fixed = ref.column("vehicle.tanks[0].fixed.mass").to_pylist()
+    modes = 156.1663296
+    np.testing.assert_allclose(finals, np.add(masses, fixed) + modes, rtol=1e-12)
+    other_seed = run_campaign(write_campaign(tmp_path, "seed2.yaml", seed=1235),
+                              tmp_path / "seed2", progress=False, plots=False)
+    assert not without_wall(table(other_seed.out)).equals(without_wall(ref))
+
+
+# --- 2. interrupt and resume ------------------------------------------------------------------
+def test_killed_campaign_resumes_without_losing_or_redoing_runs(tmp_path):
+    path = write_campaign(tmp_path, runs=60)
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "runtime", "campaign", str(path), "--out",
+                             str(out), "--no-plots"], cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    runs = out / "runs"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if runs.is_dir() and len(list(runs.glob("run_*.json"))) >= 5:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the campaign finished before it could be interrupted"
+    proc.send_signal(signal.SIGKILL)  # no clean-up of any kind: as a crash or a lost node
+    proc.wait()
+    proc.stderr.close()
+    before = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns, p.read_bytes())
+              for p in runs.glob("run_*.json")}
+    assert 5 <= len(before) < 60
+    for data in (v[2] for v in before.values()):
+        json.loads(data)  # every run file is complete (atomic writes)
+    # Leftover temporary files of a write cut short must not count as finished runs.
+    (runs / ".run_000059.json.tmp123").write_text('{"run": 59, "stat')
+
+    oc = run_campaign(path, out, progress=False, plots=False)
+    done_before = {int(n[4:10]) for n in before}
+    assert set(oc.computed) == set(range(60)) - done_before  # nothing redone, nothing missed
+    assert len(oc.computed) == len(set(oc.computed))
+    assert oc.skipped == len(before) and oc.incomplete == []
+    for name, (ino, mtime, data) in before.items():
+        p = runs / name
+        assert (p.stat().st_ino, p.stat().st_mtime_ns, p.read_bytes()) == (ino, mtime, data)
+    resumed = table(out)
+    assert resumed.column("run").to_pylist() == list(range(60))
+    # ... and the result is the one an uninterrupted campaign gives.
+    fresh = run_campaign(path, tmp_path / "fresh", progress=False, plots=False)
+    assert without_wall(resumed).equals(without_wall(table(fresh.out)))
+
+
+def test_deleted_runs_are_redone_and_a_campaign_can_be_extended(tmp_path):
+    path = write_campaign(tmp_path, runs=5)
+    out = tmp_path / "out"
+    run_campaign(path, out, progress=False, plots=False)
+    full = table(out)
+    for i in (1, 3):  # as if those two had not finished
+        (out / "runs" / f"run_{i:06d}.json").unlink()
+    oc = run_campaign(path, out, progress=False, plots=False)
+    assert sorted(oc.computed) == [1, 3] and oc.skipped == 3
+    assert without_wall(table(out)).equals(without_wall(full))
+    # More runs of the same campaign: only the new indices are computed.
+    oc = run_campaign(write_campaign(tmp_path, runs=8), out, progress=False, plots=False)
+    assert sorted(oc.computed) == [5, 6, 7]
+    assert table(out).column("run").to_pylist() == list(range(8))
+    # Other settings in the same folder would mix two campaigns: refused.
+    with pytest.raises(InputError, match="other settings"):
+        run_campaign(write_campaign(tmp_path, seed=99), out, progress=False, plots=False)
+
+
+# --- 3. failed runs ---------------------------------------------------------------------------
+HOOK = '''
+def metrics(results):
+    m = float(results.channel("m_total")[-1])
+    if m > 1100.0:
+        raise RuntimeError(f"too heavy: {m:.1f} kg")
+    return {"hook_m_final": m, "hook_ok": True}
+'''
+
+
+def test_failed_runs_are_recorded_and_the_campaign_goes_on(tmp_path):
+    (tmp_path / "hook.py").write_text(HOOK)
+    path = write_campaign(
+        tmp_path, runs=12, seed=7, metrics="hook.py:metrics",
+        set={"scenario.duration": 0.2, "scenario.step": 0.02},
+        dispersions=[{"path": "vehicle.dry.mass", "distribution": "uniform", "low": -300.0,
+                      "high": 700.0}])
+    oc = run_campaign(path, tmp_path / "out", progress=False)
+    rows = table(oc.out).to_pylist()
+    assert [r["run"] for r in rows] == list(range(12))
+    kinds = set()
+    for r in rows:
+        mass = r["vehicle.dry.mass"]
+        if mass <= 0:  # an invalid vehicle: the loader's message, naming file, field, value
+            kinds.add("invalid")
+            assert r["status"] == "failed"
+            assert "one_tank.yaml: dry.mass: got" in r["error"]
+            assert "expected a number > 0" in r["error"]
+            assert r["max_angle_deg"] is None
+        elif mass + M_LIQUID > 1100.0:  # the hook raised
+            kinds.add("hook")
+            assert r["status"] == "failed"
+            assert r["error"].startswith("RuntimeError: too heavy")
+        else:
+            kinds.add("ok")
+            assert r["status"] == "ok" and r["error"] == "" and r["hook_ok"] is True
+            assert r["hook_m_final"] == pytest.approx(mass + M_LIQUID, rel=1e-12)
+            assert (oc.out / "series" / f"run_{r['run']:06d}.npz").is_file()
+    assert kinds == {"invalid", "hook", "ok"}  # the seed gives all three cases
+    s = json.loads((oc.out / "summary.json").read_text())
+    assert s["ok"] + s["failed"] == 12 and s["ok"] == sum(r["status"] == "ok" for r in rows)
+    assert (oc.out / "plots" / "histograms.png").stat().st_size > 0
+    assert oc.summary["columns"]["hook_m_final"]["count"] == s["ok"]
+
+
+# --- 4. the draws have the stated distributions -----------------------------------------------
+def test_dispersions_have_the_stated_distributions(tmp_path):
+    path = write_campaign(tmp_path, runs=4000, seed=2026, dispersions=[
+        {"path": "vehicle.dry.mass", "distribution": "normal", "mean": 480.0, "std": 7.0},
+        {"path": "vehicle.dry.com[1]", "distribution": "uniform", "low": -0.01, "high": 0.03},
+        {"path": "scenario.damping.ratio", "distribution": "truncated_normal", "mean": 0.01,
+         "std": 0.004, "low": 0.006, "high": 0.03},
+        {"path": "vehicle.dry.inertia[1]", "distribution": "normal", "apply": "scale",
+         "std": 0.05},
+    ])
+    plan = load_campaign(path)
+    draws = np.array([plan.draws(i) for i in range(plan.runs)])
+    mass, com, ratio, inertia = draws.T
+    assert stats.kstest(mass, "norm", args=(480.0, 7.0)).pvalue > 0.01
+    assert stats.kstest(com, "uniform", args=(-0.01, 0.04)).pvalue > 0.01
+    a, b = (0.006 - 0.01) / 0.004, (0.03 - 0.01) / 0.004
+    assert stats.kstest(ratio, "truncnorm", args=(a, b, 0.01, 0.004)).pvalue > 0.01
+    assert ratio.min() >= 0.006 and ratio.max() <= 0.03
+    assert stats.kstest(inertia / 400.0, "norm", args=(1.0, 0.05)).pvalue > 0.01
+    # The test has power: the wrong law is rejected on the same samples.
+    assert stats.kstest(ratio, "norm", args=(0.01, 0.004)).pvalue < 1e-6
+    assert stats.kstest(mass, "norm", args=(481.0, 7.0)).pvalue < 1e-6
+    # Run i's draws depend on (seed, i) only: not on the order or the number of runs.
+    short = load_campaign(write_campaign(tmp_path, "short.yaml", runs=3, seed=2026,
+                                         dispersions=yaml.safe_load(path.read_text())[
+                                             "dispersions"]))
+    assert short.draws(2) == list(draws[2]) and plan.draws(3999) == list(draws[3999])
+    assert abs(np.corrcoef(mass, com)[0, 1]) < 0.05
+
+
+# --- 5. bad campaign files --------------------------------------------------------------------
+BAD = [
+    ({"dispersion": []}, "dispersion", "'dispersion'", "did you mean 'dispersions'"),
+    ({"dispersions": [{"path": "vehicle.dry.mas", "distribution": "normal", "std": 1.0}]},
+     "dispersions[0].path", "'vehicle.dry.mas'", "did you mean 'mass'"),
+    ({"dispersions": [{"path": "vehicle.dry.com[3]", "distribution": "normal", "std": 1.0}]},
+     "dispersions[0].path", "'vehicle.dry.com[3]'", "out of range"),
+    ({"dispersions": [{"path": "vehicle.tanks[0].name", "distribution": "normal", "std": 1.0}]},
+     "dispersions[0].path", "'vehicle.tanks[0].name'", "a number"),
+    ({"dispersions": [{"path": "rocket.dry.mass", "distribution": "normal", "std": 1.0}]},
+     "dispersions[0].path", "'rocket.dry.mass'", "'vehicle.' or 'scenario.'"),
+    ({"dispersions": [{"path": "vehicle.dry.mass", "distribution": "normal", "std": -1.0}]},
+     "dispersions[0].std", "-1.0", "a number > 0"),
+    ({"dispersions": [{"path": "vehicle.dry.mass", "distribution": "uniform", "low": 2.0,
+                       "high": 1.0}]},
+     "dispersions[0].high", "1.0", "a number > low"),
+    ({"dispersions": [{"path": "vehicle.dry.mass", "distribution": "uniform", "std": 1.0}]},
+     "dispersions[0].std", "'std'", "one of the keys"),
+    ({"dispersions": [{"path": "vehicle.dry.mass", "distribution": "gauss", "std": 1.0}]},
+     "dispersions[0].distribution", "'gauss'", "'truncated_normal'"),
+    ({"dispersions": [{"path": "vehicle.dry.mass", "distribution": "truncated_normal",
+                       "mean": 0.0, "std": 1.0, "low": 50.0, "high": 60.0}]},
+     "dispersions[0].low", "[50.0, 60.0]", "keep some probability"),
+    ({"set": {**BASE_SET, "scenario.initial.angle_deg.fuel_1": [1.0, 0.0]}},
+     "set.scenario.initial.angle_deg.fuel_1", "'scenario.initial.angle_deg.fuel_1'",
+     "did you mean 'angles_deg'"),
+    ({"runs": 0}, "runs", "0", "an integer 1.."),
+    ({"metrics": "nohook.py:f"}, "metrics", "'nohook.py:f'", "an existing Python file"),
+]
+
+
+@pytest.mark.parametrize(("fields", "where", "value", "expected"), BAD)
+def test_bad_campaign_files_give_one_clear_line(tmp_path, capsys, fields, where, value,
+                                                expected):
+    path = write_campaign(tmp_path, **fields)
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {path}: {where}: got {value}: expected ")
+    assert expected in err and "Traceback" not in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()  # nothing is started for a bad file
+
+
+def test_bad_campaign_file_from_the_command_line(tmp_path):
+    path = write_campaign(tmp_path, seed=-3)
+    res = subprocess.run([sys.executable, "-m", "runtime", "campaign", str(path)], cwd=ROOT,
+                         capture_output=True, text=True, env=dict(os.environ,
+                                                                  PYTHONPATH=str(ROOT)))
+    assert res.returncode == 2
+    assert res.stderr == f"error: {path}: seed: got -3: expected an integer 0..{2**63 - 1}\n"
