@@ -74,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
     from runtime.linearize import add_linearize_parser
 
     add_linearize_parser(sub)
+    from runtime.campaign import add_campaign_parser
+
+    add_campaign_parser(sub)
     return parser
 
 
