@@ -820,13 +820,22 @@ def _serial(plan: Plan, todo: list[int]):
         yield execute_run(plan, i)
 
 
+def _ignore_sigint() -> None:
+    """Ctrl-C is for the coordinator: it cancels the queue and lets running runs finish and be
+    saved, instead of every worker dying with a traceback."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _pool(plan: Plan, todo: list[int], workers: int):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     # spawn: a clean interpreter per worker (no forked C library or thread state); each
     # worker loads the model once (_MODELS) and keeps it for all its runs.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                             initializer=_ignore_sigint) as ex:
         futures = {ex.submit(execute_run, plan, i): i for i in todo}
         try:
             for fut in as_completed(futures):
