@@ -170,6 +170,41 @@ def test_deleted_runs_are_redone_and_a_campaign_can_be_extended(tmp_path):
         run_campaign(write_campaign(tmp_path, seed=99), out, progress=False, plots=False)
 
 
+def test_ctrl_c_keeps_finished_runs_and_exits_130(tmp_path):
+    path = write_campaign(tmp_path, runs=300)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "runtime", "campaign", str(path), "--out",
+                             str(out), "--workers", "2", "--no-plots"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "runs").is_dir() and len(list((out / "runs").glob("run_*.json"))) >= 4:
+            break
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole group
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert "interrupted" in err and "Traceback" not in err
+    finished = sorted(int(p.stem[4:]) for p in (out / "runs").glob("run_*.json"))
+    assert 4 <= len(finished) < 300
+    # The table was merged from what had finished, before exiting.
+    assert table(out).column("run").to_pylist() == finished
+
+
+def test_runs_reuse_the_model_loaded_once(tmp_path, monkeypatch):
+    import runtime.model
+
+    plan = load_campaign(write_campaign(tmp_path, runs=3))
+
+    def no_reload(*args, **kwargs):
+        raise AssertionError("a run loaded the model again")
+
+    monkeypatch.setattr(runtime.model, "load_model", no_reload)
+    oc = run_campaign(plan, tmp_path / "out", progress=False, plots=False)
+    assert table(oc.out).column("status").to_pylist() == ["ok"] * 3
+
+
 # --- 3. failed runs ---------------------------------------------------------------------------
 HOOK = '''
 def metrics(results):
