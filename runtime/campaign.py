@@ -41,8 +41,8 @@ from generator.spec import VehicleSpec
 
 DISTRIBUTIONS = ("normal", "uniform", "truncated_normal")
 APPLY = ("value", "add", "scale")
-_TOP = ("scenario", "runs", "seed", "description", "set", "dispersions", "metrics", "series",
-        "summary", "output")
+_TOP = ("scenario", "runs", "seed", "description", "set", "dispersions", "run_seed", "metrics",
+        "series", "summary", "output")
 _PARAMS = {"normal": ("mean", "std"), "uniform": ("low", "high"),
            "truncated_normal": ("mean", "std", "low", "high")}
 _SERIES = ("channels", "every")
@@ -50,6 +50,7 @@ _SUMMARY = ("metric", "percentiles")
 DEFAULT_PERCENTILES = (1.0, 5.0, 50.0, 95.0, 99.0)
 RUN_FILE = "run_{:06d}"
 _MAX_RUNS = 10**7
+_RESERVED = ("run", "status", "error", "wall_s", "run_seed")  # columns the campaign writes
 
 
 # --------------------------------------------------------------------------------------------
@@ -226,6 +227,7 @@ class Plan:
     description: str = ""
     fingerprint: str = ""
     columns: tuple[str, ...] = field(default_factory=tuple)  # input columns (paths)
+    run_seed: ValuePath | None = None  # where run i's own integer seed goes (e.g. GNC noise)
 
     def draws(self, index: int) -> list[float]:
         """The dispersed values of run `index` (as they go into the documents)."""
@@ -233,12 +235,21 @@ class Plan:
         return [d.applied(nom, d.sample(rng))
                 for d, nom in zip(self.dispersions, self.nominal, strict=True)]
 
+    def seed_of(self, index: int) -> int:
+        """An integer seed of run `index` for the scenario's own random numbers (sensor noise),
+        from a stream of its own (spawn key (i, 0)), so it does not shift the draws."""
+        seq = np.random.SeedSequence(self.seed, spawn_key=(index, 0))
+        return int(seq.generate_state(1, np.uint64)[0] >> np.uint64(1))
+
     def documents(self, index: int) -> tuple[dict[str, Any], list[float]]:
         docs = copy.deepcopy(self.docs)
         values = self.draws(index)
         for d, v in zip(self.dispersions, values, strict=True):
             parent, key = locate(docs, d.path)
             parent[key] = v
+        if self.run_seed is not None:
+            parent, key = locate(docs, self.run_seed, create=True)
+            parent[key] = self.seed_of(index)
         return docs, values
 
 
@@ -316,12 +327,22 @@ def load_campaign(path: str | Path) -> Plan:
         if not all(0.0 <= p <= 100.0 for p in pct):
             summ.fail("percentiles", raw, "numbers between 0 and 100")
     output = (base / top.string("output")).resolve() if top.get("output") is not None else None
+    run_seed = None
+    if top.get("run_seed") is not None:
+        text = top.get("run_seed")
+        try:
+            run_seed = parse_path(text)
+            locate(docs, run_seed, create=True)
+        except (ValueError, LookupError) as exc:
+            top.fail("run_seed", text, f"a path where run i's seed goes ({exc.args[0]})")
+        if text in seen:
+            top.fail("run_seed", text, "a path that is not also dispersed")
 
     plan = Plan(file=file, scenario_path=scenario_path, vehicle_path=Path(), model_dir=Path(),
                 backend="c", docs=docs, dispersions=tuple(dispersions), nominal=tuple(nominal),
                 runs=runs, seed=seed, series=(), series_every=every, hook=hook, metric=metric,
                 percentiles=pct, output=output, description=top.string("description", ""),
-                columns=tuple(d.path.text for d in dispersions))
+                columns=tuple(d.path.text for d in dispersions), run_seed=run_seed)
     _check_nominal(plan, channels)
     return plan
 
@@ -406,6 +427,7 @@ def _fingerprint(plan: Plan, model) -> str:
         "dispersions": [(d.path.text, d.distribution, d.apply, d.mean, d.std, d.low, d.high)
                         for d in plan.dispersions],
         "hook": [plan.hook, hook_sha], "scenario": str(plan.scenario_path),
+        "run_seed": plan.run_seed.text if plan.run_seed else None,
         "model": model.manifest.get("input_sha256"), "backend": plan.backend,
     }
     text = json.dumps(data, sort_keys=True, default=str)
@@ -476,6 +498,8 @@ def execute_run(plan: Plan, index: int) -> RunRecord:
     docs, values = plan.documents(index)
     row: dict[str, Any] = {"run": index, "status": "ok", "error": ""}
     row.update(zip(plan.columns, values, strict=True))
+    if plan.run_seed is not None:
+        row["run_seed"] = plan.seed_of(index)
     series = None
     try:
         sc = scenario_from_document(docs["scenario"], plan.scenario_path)
@@ -505,7 +529,7 @@ def _hook_values(extra: Any, generic: dict[str, Any]) -> dict[str, Any]:
         raise TypeError(f"the metrics hook returned {show(extra)}, expected a dict")
     out = {}
     for k, v in extra.items():
-        if not isinstance(k, str) or k in generic or k in ("run", "status", "error", "wall_s"):
+        if not isinstance(k, str) or k in generic or k in _RESERVED:
             raise ValueError(f"the metrics hook returned the key {k!r}: expected new text keys")
         if isinstance(v, np.generic):
             v = v.item()
@@ -652,6 +676,7 @@ def write_table(rows: list[dict[str, Any]], path: Path, plan: Plan) -> Path:
     import pyarrow.parquet as pq
 
     names = ["run", "status", "error", "wall_s", *plan.columns]
+    names += ["run_seed"] if plan.run_seed is not None else []
     for r in rows:
         names += [k for k in r if k not in names]
     table = pa.table({n: _column([r.get(n) for r in rows]) for n in names})
@@ -666,7 +691,7 @@ def summarize(rows: list[dict[str, Any]], plan: Plan) -> dict[str, Any]:
     failed = [r for r in rows if r["status"] != "ok"]
     done = {r["run"] for r in rows}
     columns: dict[str, dict[str, Any]] = {}
-    skip = {"run", "status", "error", "wall_s"}
+    skip = set(_RESERVED)
     names = list(plan.columns) + [k for r in ok for k in r if k not in skip]
     for name in dict.fromkeys(names):
         vals = [r.get(name) for r in ok]

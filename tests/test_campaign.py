@@ -280,6 +280,55 @@ def test_dispersions_have_the_stated_distributions(tmp_path):
     assert abs(np.corrcoef(mass, com)[0, 1]) < 0.05
 
 
+NOISY_GNC = """
+import numpy as np
+
+
+def make(model, spec, options):
+    rng = np.random.default_rng(options["seed"])
+
+    def control(t, view):  # a noisy lateral force: sensor noise fed through to the actuator
+        return {"force_S": [0.0, float(rng.normal(0.0, options["sigma"])), 0.0]}
+
+    return control
+"""
+
+
+def test_run_seed_makes_scenario_noise_reproducible_per_run(tmp_path):
+    (tmp_path / "noisy_gnc.py").write_text(NOISY_GNC)
+    doc = yaml.safe_load(SCENARIO.read_text())
+    doc["vehicle"] = str(ROOT / "vehicles" / "one_tank.yaml")
+    doc["gnc"] = {"python": "noisy_gnc:make", "rate": 10.0, "options": {"seed": 0, "sigma": 0.0}}
+    (tmp_path / "noisy.yaml").write_text(yaml.safe_dump(doc))
+    # No dispersion at all: the runs differ only by their seeds.
+    plan = load_campaign(write_campaign(
+        tmp_path, scenario="noisy.yaml", runs=4, run_seed="scenario.gnc.options.seed",
+        set={"scenario.duration": 0.6, "scenario.step": 0.02, "scenario.gnc.options.sigma": 30.0},
+        dispersions=[]))
+    a = table(run_campaign(plan, tmp_path / "a", progress=False, plots=False).out)
+    b = table(run_campaign(plan, tmp_path / "b", workers=2, progress=False, plots=False).out)
+    assert without_wall(a).equals(without_wall(b))
+    seeds = a.column("run_seed").to_pylist()
+    assert seeds == [plan.seed_of(i) for i in range(4)] and len(set(seeds)) == 4
+    assert all(0 <= s < 2**63 for s in seeds)
+    docs, _ = plan.documents(2)
+    assert docs["scenario"]["gnc"]["options"]["seed"] == seeds[2]
+    # The noise differs between runs (each has its own seed) and drives the result.
+    assert len(set(a.column("r_N_y").to_pylist())) == 4
+    # The run seed comes from its own stream: adding it leaves the draws as they were.
+    sigma = [{"path": "scenario.gnc.options.sigma", "distribution": "uniform", "low": 20.0,
+              "high": 40.0}]
+
+    def sigma_plan(name: str, **fields):
+        return load_campaign(write_campaign(tmp_path, name, scenario="noisy.yaml", runs=4,
+                                            set={"scenario.duration": 0.1}, dispersions=sigma,
+                                            **fields))
+
+    with_seed = sigma_plan("s1.yaml", run_seed="scenario.gnc.options.seed")
+    without = sigma_plan("s0.yaml")
+    assert [with_seed.draws(i) for i in range(4)] == [without.draws(i) for i in range(4)]
+
+
 # --- 5. bad campaign files --------------------------------------------------------------------
 BAD = [
     ({"dispersion": []}, "dispersion", "'dispersion'", "did you mean 'dispersions'"),
@@ -307,6 +356,8 @@ BAD = [
      "set.scenario.initial.angle_deg.fuel_1", "'scenario.initial.angle_deg.fuel_1'",
      "did you mean 'angles_deg'"),
     ({"runs": 0}, "runs", "0", "an integer 1.."),
+    ({"run_seed": "scenario.gnc.options.seed"}, "run_seed", "'scenario.gnc.options.seed'",
+     "scenario has no key 'gnc'"),
     ({"metrics": "nohook.py:f"}, "metrics", "'nohook.py:f'", "an existing Python file"),
 ]
 
