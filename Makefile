@@ -12,9 +12,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# The ALINA-like powered descent, slosh model and rigid variant (regenerated only when needed):
+# figures and summary in results/alina/.
 demo: $(STAMP)
-	$(BIN)/python -m generator build vehicles/alina_like.yaml
-	$(BIN)/python -m runtime simulate scenarios/alina_like_coast.yaml
+	$(BIN)/python -m runtime casestudy alina
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -74,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
     from runtime.linearize import add_linearize_parser
 
     add_linearize_parser(sub)
+    from runtime.casestudy import add_casestudy_parser
+
+    add_casestudy_parser(sub)
     return parser
 
 

@@ -22,6 +22,7 @@ from generator.spec import VehicleSpec
 from generator.tank_physics import damping_ratio_cylinder, damping_ratio_sphere
 
 MODE_MASS_FLOOR = 1e-9  # fraction of the tank capacity
+TAYLOR_REFRESH = 1e-3  # relative mass change that renews the step parameters' expansion
 
 
 class MCI:
@@ -49,6 +50,35 @@ class MCI:
             self.index.append((value_idx, rate_idx, model.index("p", f"I0_zz_{n}")))
         self._caps = np.array([gp.capacity(t) for t in spec.tanks])
         self.names = [t.name for t in spec.tanks]
+        # Flat "slots": every table value of every draining tank, with where it goes in p.
+        value, slot_tank, is_mass, r1, r2, izz_src, izz_dst = [], [], [], [], [], [], []
+        for k, entry in enumerate(self.index):
+            if entry is None:
+                continue
+            value_idx, rate_idx, i_zz = entry
+            base = len(value)
+            for j, (vi, ri) in enumerate(zip(value_idx, rate_idx, strict=True)):
+                value.append(vi)
+                slot_tank.append(k)
+                is_mass.append(j >= 3 and j % 3 == 0)  # m_i of every mode
+                if ri is not None:
+                    r1.append((base + j, ri[0]))
+                    r2.append((base + j, ri[1]))
+            izz_src.append(base + 2)
+            izz_dst.append(i_zz)
+        self._value_idx = np.array(value, dtype=int)
+        self._slot_tank = np.array(slot_tank, dtype=int)
+        self._mass_slot = np.array(is_mass, dtype=bool)
+        self._rate_src = np.array([a for a, _ in r1], dtype=int)
+        self._rate1_dst = np.array([b for _, b in r1], dtype=int)
+        self._rate2_dst = np.array([b for _, b in r2], dtype=int)
+        self._izz_src = np.array(izz_src, dtype=int)
+        self._izz_dst = np.array(izz_dst, dtype=int)
+        self._floor = MODE_MASS_FLOOR * self._caps[self._slot_tank] if value else np.zeros(0)
+        self._last_key: bytes | None = None
+        self._taylor_base: np.ndarray | None = None
+        self._taylor: tuple = ()
+        self._last: tuple = ()
 
     def initial_masses(self) -> np.ndarray:
         return np.array([gp.liquid_mass(t) for t in self.spec.tanks])
@@ -56,23 +86,70 @@ class MCI:
     def capacities(self) -> np.ndarray:
         return self._caps
 
-    def params(self, masses: np.ndarray, mdot: np.ndarray) -> np.ndarray:
-        p = self.p_nominal.copy()
+    def expand(self, masses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Table values and their first and second derivatives with respect to the liquid
+        mass, for every slot (the expensive part: one table evaluation per draining tank)."""
+        key = np.asarray(masses, dtype=float).tobytes()
+        if key == self._last_key:  # the end of a step is the start of the next
+            return self._last
+        vals, d1s, d2s = [], [], []
         for k, table in self.tables.items():
-            values, d1, d2 = table.evaluate(float(masses[k]))
-            value_idx, rate_idx, i_zz = self.index[k]
-            floor = MODE_MASS_FLOOR * self._caps[k]
-            for i in range(3, len(values), 3):
-                if values[i] < floor:
-                    values[i], d1[i], d2[i] = floor, 0.0, 0.0
-            p[value_idx] = values
-            p[i_zz] = values[2]  # axisymmetric: pitch and yaw inertia equal, roll zero
-            md = float(mdot[k])
-            for j, ri in enumerate(rate_idx):
-                if ri is not None:
-                    p[ri[0]] = d1[j] * md
-                    p[ri[1]] = d2[j] * md * md
+            v, d1, d2 = table.evaluate(float(masses[k]))
+            vals.append(v)
+            d1s.append(d1)
+            d2s.append(d2)
+        if not vals:
+            out = np.zeros(0), np.zeros(0), np.zeros(0)
+        else:
+            out = np.concatenate(vals), np.concatenate(d1s), np.concatenate(d2s)
+        self._last_key, self._last = key, out
+        return out
+
+    def assemble(self, v: np.ndarray, d1: np.ndarray, d2: np.ndarray,
+                 mdot: np.ndarray) -> np.ndarray:
+        """The parameter vector from slot values and mass derivatives (chain rule with mdot)."""
+        p = self.p_nominal.copy()
+        if v.size == 0:
+            return p
+        low = self._mass_slot & (v < self._floor)
+        if np.any(low):  # an (almost) empty tank keeps vanishing pendula, frozen
+            v, d1, d2 = v.copy(), d1.copy(), d2.copy()
+            v[low], d1[low], d2[low] = self._floor[low], 0.0, 0.0
+        p[self._value_idx] = v
+        p[self._izz_dst] = v[self._izz_src]  # axisymmetric: pitch = yaw inertia, roll zero
+        md = np.asarray(mdot, dtype=float)[self._slot_tank]
+        src = self._rate_src
+        p[self._rate1_dst] = d1[src] * md[src]
+        p[self._rate2_dst] = d2[src] * md[src] ** 2
         return p
+
+    def params(self, masses: np.ndarray, mdot: np.ndarray) -> np.ndarray:
+        """Exact parameters at these liquid masses [kg] and mass flows [kg/s]."""
+        return self.assemble(*self.expand(masses), mdot)
+
+    def step_params(self, masses: np.ndarray, mdot: np.ndarray):
+        """Parameters at the stages of one integration step, without a table evaluation per
+        stage: a second-order Taylor expansion in the liquid masses about the last table
+        evaluation, renewed when a tank's mass has moved by more than TAYLOR_REFRESH of its
+        value since then (or it is within a floor of empty). Flows are held over a step, so
+        the expansion's relative error is ~ (dm/m)^3 <= 1e-9; eq. (1) stays exact (linear in
+        the expansion), eq. (2) to that order. `params()` is always exact."""
+        m_now = np.asarray(masses, dtype=float)
+        base = self._taylor_base
+        if base is None or np.any(np.abs(m_now - base) > TAYLOR_REFRESH * base) or (
+                np.any((m_now != base) & (base <= 1e3 * MODE_MASS_FLOOR * self._caps))):
+            self._taylor_base = base = m_now.copy()
+            self._taylor = self.expand(base)
+        v, d1, d2 = self._taylor
+        mdot = np.asarray(mdot, dtype=float)
+
+        def at(stage_masses: np.ndarray) -> np.ndarray:
+            dm = (stage_masses - base)[self._slot_tank]
+            if not np.any(dm):
+                return self.assemble(v, d1, d2, mdot)
+            return self.assemble(v + dm * (d1 + 0.5 * dm * d2), d1 + dm * d2, d2, mdot)
+
+        return at
 
     def empty_tanks(self, masses: np.ndarray) -> set[str]:
         """Draining tanks that hold (almost) nothing."""

@@ -6,11 +6,12 @@ import importlib
 import math
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from generator import propellant as gp
 from generator.schema import InputError, Map, read_document
 
 Signal = Callable[[float], np.ndarray]
@@ -20,7 +21,7 @@ _TOP = ("vehicle", "backend", "integrator", "duration", "start_time", "step", "s
         "description", "suppression", "monitor", "phases", "propulsion", "gnc", "stop",
         "environment")
 _INITIAL = ("position", "quaternion", "velocity", "angular_rate_deg_s", "angles_deg",
-            "rates_deg_s")
+            "rates_deg_s", "liquid_mass")
 _DAMPING = ("default", "modes", "ratio")
 _SUPPRESSION = ("windows", "auto", "com_override")
 _WINDOW = ("tanks", "start", "stop", "phase", "restart")
@@ -49,6 +50,7 @@ class Scenario:
     damping_default: float = 0.0  # C_theta [N m s/rad] for every mode not listed
     damping: dict[str, float] = field(default_factory=dict)  # per mode tag "<tank>_<i>"
     initial: dict[str, float] = field(default_factory=dict)  # state name -> value (SI)
+    loads: dict[str, float] = field(default_factory=dict)  # tank -> initial liquid mass [kg]
     csv: Path | None = None
     npz: Path | None = None
     description: str = ""
@@ -166,6 +168,12 @@ def scenario_from_document(raw, path: str | Path) -> Scenario:
     ini = doc.mapping("initial", _INITIAL)
     if ini is not None:
         sc.initial = _initial(ini)
+        raw = ini.get("liquid_mass")
+        if raw is not None:
+            if not isinstance(raw, dict):
+                ini.fail("liquid_mass", raw, "a mapping of tank name to liquid mass [kg]")
+            lm = Map(file, ini.field("liquid_mass"), raw, tuple(raw))
+            sc.loads = {k: lm.number(k, nonnegative=True) for k in raw}
     out = doc.mapping("output", _OUTPUT)
     if out is not None:
         for key in _OUTPUT:
@@ -354,3 +362,28 @@ def check_against_model(sc: Scenario, model) -> None:
             key = "rates_deg_s" if name.startswith("dtheta_") else "angles_deg"
             raise InputError(str(sc.source), f"initial.{key}.{tag}", repr(tag),
                              f"a mode tag of {model.name}: {', '.join(sorted(tags)) or 'none'}")
+
+
+def apply_loads(sc: Scenario, spec):
+    """The vehicle with the scenario's initial liquid masses (`initial.liquid_mass`): the same
+    vehicle at another point of its mission, no regeneration needed (values only)."""
+    if not sc.loads:
+        return spec
+    by_name = {t.name: t for t in spec.tanks}
+    tanks = []
+    for name, mass in sc.loads.items():
+        tank = by_name.get(name)
+        field_name = f"initial.liquid_mass.{name}"
+        if tank is None or not tank.drains:
+            draining = [t.name for t in spec.tanks if t.drains]
+            raise InputError(str(sc.source), field_name, repr(name),
+                             f"a draining tank (geometry or table) of {spec.name}: "
+                             f"{', '.join(draining) or 'none'}")
+        if mass > gp.capacity(tank) * (1 + 1e-9):
+            raise InputError(str(sc.source), field_name, repr(mass),
+                             f"at most the tank capacity {gp.capacity(tank):.6g} kg")
+    for tank in spec.tanks:
+        if tank.name in sc.loads:
+            tank = replace(tank, liquid_mass=sc.loads[tank.name])
+        tanks.append(tank)
+    return replace(spec, tanks=tuple(tanks))

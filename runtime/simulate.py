@@ -28,8 +28,10 @@ from runtime.model import Model, load_model
 from runtime.propellant import MCI
 from runtime.propulsion import Commands, Propulsion
 from runtime.results import Results
-from runtime.scenario import Scenario
+from runtime.scenario import Scenario, apply_loads
 from runtime.slosh_laws import SloshLaws, mode_indices
+
+GAMMA_REFRESH = (1e-2, 1e-3)  # relative change of a_x, liquid mass that renews a correlation
 
 
 def initial_state(model: Model, sc: Scenario, spec: VehicleSpec | None = None) -> np.ndarray:
@@ -71,7 +73,7 @@ class Simulation:
     def __init__(self, sc: Scenario, model: Model | None = None, spec: VehicleSpec | None = None):
         self.sc = sc
         self.model = model or load_model(sc.vehicle, backend=sc.backend)
-        self.spec = spec or load_vehicle(sc.vehicle)
+        self.spec = apply_loads(sc, spec or load_vehicle(sc.vehicle))
         m = self.model
         # The spec may differ from the one the model was built from in values only (a
         # dispersed campaign run): same layout, its own nominal parameters and initial state.
@@ -105,6 +107,9 @@ class Simulation:
         self.commands = Commands(dict(sc.throttle), dict(sc.tvc),
                                  {k: list(v) for k, v in sc.thrusters.items()})
         self.extra_force = np.zeros(3)
+        self._step_params = None  # parameters over the current step (MCI.step_params)
+        self._thrust = None  # (F_S, T_S) of the propulsion over the current step
+        self._gamma_held: dict[str, tuple[float, float, float]] = {}
         self.extra_torque = np.zeros(3)
         self.controller = (sc.gnc(m, self.spec, sc.gnc_options) if sc.gnc is not None else None)
         self.environment = (sc.environment(m, self.spec, sc.environment_options)
@@ -124,16 +129,33 @@ class Simulation:
         out = np.zeros(len(self.modes))
         for j, md in enumerate(self.modes):
             g = self._gamma_fixed[j]
-            out[j] = g if g is not None else self.mci.correlation_damping(md.tank, a_x.get(
-                md.tank, 0.0), masses)
+            out[j] = g if g is not None else self._correlation(md.tank, a_x.get(md.tank, 0.0),
+                                                               masses)
         return out
+
+    def _correlation(self, tank: str, a: float, masses: np.ndarray) -> float:
+        """Correlation damping ratio of a tank (the same for all its modes), re-evaluated when
+        a_x moved by more than 1 % or the tank's liquid mass by more than 0.1 % since the
+        last evaluation (GAMMA_REFRESH): gamma varies like a^(-1/4) and smoothly with depth,
+        so the held value is within ~0.3 % of the exact one, at a fraction of the cost."""
+        m = float(masses[self.mci.names.index(tank)])
+        held = self._gamma_held.get(tank)
+        if held is not None:
+            a0, m0, g0 = held
+            if abs(a - a0) <= GAMMA_REFRESH[0] * a0 and abs(m - m0) <= GAMMA_REFRESH[1] * m0:
+                return g0
+        g = self.mci.correlation_damping(tank, a, masses)
+        self._gamma_held[tank] = (a, m, g)
+        return g
 
     # --- the right-hand side ---------------------------------------------------------------
     def inputs(self, t: float, x: np.ndarray, masses: np.ndarray, mdot: np.ndarray):
         sc, m = self.sc, self.model
-        p = self.laws.adjust_params(self.mci.params(masses, mdot))
+        pk = self._step_params
+        p = self.laws.adjust_params(pk(masses) if pk is not None else
+                                    self.mci.step_params(masses, mdot)(masses))
         u = np.zeros(m.nu)
-        F, T = self.prop.force_torque(self.commands)
+        F, T = self._thrust if self._thrust is not None else self.prop.force_torque(self.commands)
         u[0:3] = F + sc.force_S(t) + self.extra_force
         u[3:6] = T + sc.torque_S(t) + self.extra_torque
         u[6:9] = sc.gravity_N(t)
@@ -179,15 +201,20 @@ class Simulation:
             if self.controller is not None and t >= next_gnc - 1e-9 / sc.gnc_rate:
                 self._gnc_update(t, x, y, masses)
                 next_gnc += 1.0 / sc.gnc_rate
+                y = self._outputs(t, x, masses)  # the slosh laws see the new commands' a_x
             for name in self.prop.check_flameout(t, masses):
                 res.events.append((t, name, "flame-out"))
             a_x = {n: max(float(y[i]), 0.0) for n, i in self.laws.tank_accel_index.items()}
             self.laws.gamma = self.gammas(a_x, masses)
-            x = self.laws.update(t, x, self.mci.params(masses, np.zeros_like(masses)), y,
-                                 self.mci.empty_tanks(masses))
+            p_now = self.mci.step_params(masses, np.zeros_like(masses))(masses)
+            x = self.laws.update(t, x, p_now, y, self.mci.empty_tanks(masses))
             # 2. continuous step, shortened to land on a tank running dry
             hk = min(h, t_end - t)
             mdot = self._mdot = self.prop.mass_flow(self.commands, masses)
+            # commands are held over the step: thrust force/torque once, parameters from the
+            # table only when a mass moved by more than the refresh tolerance
+            self._thrust = self.prop.force_torque(self.commands)
+            self._step_params = self.mci.step_params(masses, mdot)
             with np.errstate(divide="ignore", invalid="ignore"):
                 t_dry = np.where(mdot < 0, masses / -mdot, np.inf)
             hk = max(min(hk, float(np.min(t_dry, initial=np.inf))), 1e-12)
@@ -202,6 +229,7 @@ class Simulation:
                                              f"{sol.message}")
                 z = sol.y[:, -1]
             t += hk
+            self._step_params = None
             x, masses = z[: m.nx], z[m.nx:]
             masses[np.abs(masses) < 1e-9 * max(1.0, float(np.max(masses, initial=1.0)))] = 0.0
             masses = np.maximum(masses, 0.0)
@@ -247,6 +275,7 @@ class Simulation:
         p = self._last_p
         omega = [np.sqrt(a_x.get(md.tank, 0.0) / p[md.i_l]) for md in self.modes]
         F, _T = self.prop.force_torque(self.commands)
+        self._thrust = None
         extra = np.concatenate([
             masses, fills, [float(v) for v in self.laws.suppressed.values()], omega,
             self.laws.c_theta + self.laws.c_sup, [np.linalg.norm(F)],

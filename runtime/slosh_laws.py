@@ -145,10 +145,15 @@ class SloshLaws:
 
     def torques(self, x: np.ndarray, u: np.ndarray) -> None:
         """Write the hinge torques for state x into u (every stage)."""
-        for j, m in enumerate(self.modes):
-            for axis in (0, 1):
-                th, dth = x[m.i_theta[axis]], x[m.i_rate[axis]]
-                u[m.i_tau[axis]] = -(self.c_theta[j] + self.c_sup[j]) * dth - self.k_sup[j] * th
+        if not self.modes:
+            return
+        if not hasattr(self, "_angle_idx"):  # both angles of every mode, as flat index arrays
+            self._angle_idx = tuple(np.array([i for m in self.modes for i in getattr(m, name)],
+                                             dtype=int)
+                                    for name in ("i_theta", "i_rate", "i_tau"))
+        i_th, i_rate, i_tau = self._angle_idx
+        c = np.repeat(self.c_theta + self.c_sup, 2)
+        u[i_tau] = -c * x[i_rate] - np.repeat(self.k_sup, 2) * x[i_th]
 
     def adjust_params(self, p: np.ndarray, tank_liquid: dict[str, float] | None = None
                       ) -> np.ndarray:

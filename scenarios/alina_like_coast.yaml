@@ -6,10 +6,10 @@
 # weight of the 2130 kg vehicle accelerates it upwards at 0.26 m/s^2. The tanks feel
 # the specific force a = 4000 / 2130 = 1.878 m/s^2 along their axes (gravity does not enter a
 # specific force).
-# The engine force acts at the F_S origin, 0.293 m below the CoM and 0.0170 m off it along z
-# (com_S = [0.2926, 0, -0.0170] m with the pendula at rest; the altered Figure 12 tank positions
-# are not symmetric in z). Alone it would pitch the lander up to ~1 rad/s within the minute and
-# swing the pendula past 60 deg, so torque_S = com_S x F_S = [0, -68.08, 0] N m puts the thrust
+# The engine force acts at the F_S origin, 0.319 m below the CoM and 0.0047 m off it along z
+# (com_S = [0.3188, 0, -0.0047] m at t = 0; the upper oxidizer tanks of the altered Figure 12
+# positions are not quite opposite each other). Alone it would pitch the lander up to ~1 rad/s within the minute and
+# swing the pendula past 60 deg, so torque_S = com_S x F_S = [0, -18.78, 0] N m puts the thrust
 # line through the nominal CoM (a trimmed, not a controlled, engine; set it to zero to see the
 # untrimmed tumble).
 #
@@ -39,7 +39,7 @@ duration: 60.0          # s
 step: 0.01              # s
 sample_every: 5         # record every 0.05 s
 force_S: [4000.0, 0.0, 0.0]     # N, main engine along +x_S
-torque_S: [0.0, -68.08, 0.0]    # N m, about the F_S origin: thrust line through the CoM
+torque_S: [0.0, -18.78, 0.0]    # N m, about the F_S origin: thrust line through the CoM
 gravity_N: [-1.62, 0.0, 0.0]    # m/s^2, lunar gravity, inertial components
 damping:
   default: 0.2977       # N m s/rad: MON-3 mode 1 (UOT1_1, BOT1_1, UOT2_1, BOT2_1)

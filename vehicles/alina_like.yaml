@@ -7,10 +7,14 @@
 # Tanks 1-8: identical spheres, inner radius R = 0.443 m (V = 0.364 m^3), 3 slosh modes each,
 #   parameters computed from the geometry at every fill (Ritz solver, generator/tank_physics.py),
 #   smooth-wall damping from the Mikishev-Dorozhkin sphere correlation (reference §3.2).
-#   Positions r_wrt_S of Figure 12 in row order (tank frame origin = sphere bottom). The paper
-#   does not map rows to its "Upper"/"Bottom" series pairs; here rows 1,2 = UOT1,BOT1;
-#   3,4 = UOT2,BOT2; 5,6 = UFT1,BFT1; 7,8 = UFT2,BFT2. With R = 0.443 m some of these (altered)
-#   positions would make spheres overlap (rows 1/3, 5/8); harmless for the dynamics.
+#   Positions r_wrt_S of Figure 12 (tank frame origin = sphere bottom). The paper does not map
+#   rows to its "Upper"/"Bottom" series pairs; here the two upper tanks of each propellant are
+#   rows that sit opposite each other, and so are the two bottom tanks: UOT1, UOT2 = rows 1, 2;
+#   BOT1, BOT2 = rows 3, 4; UFT1, UFT2 = rows 5, 6; BFT1, BFT2 = rows 7, 8. The parallel
+#   branches drain alike, so the CoM stays within 4 mm of the axis while the upper tanks empty
+#   first (the other mapping puts it 0.2-0.3 m off the thrust line, beyond the 5 deg TVC's
+#   trim authority). With R = 0.443 m some of these (altered) positions would make spheres
+#   overlap (rows 1/3, 2/4, 5/8, 6/7); harmless for the dynamics.
 # Loads at PDI [estimate]: 930 kg of propellant left (§7.1), O/F 1.65; the upper tanks of each
 #   series pair are nearly drained (they feed first), the bottom tanks hold the rest.
 # Tanks 9-11: helium pressurant (8 kg) and two small MON-3/MMH tanks (0.5 kg), no slosh
@@ -35,15 +39,15 @@ tanks:
     geometry: {shape: sphere, radius: 0.443}
     liquid_mass: 40.0
 
-  - name: BOT1    # Figure 12 row 2
-    position: [0.1, 0.2, -0.95]
+  - name: BOT1    # Figure 12 row 3
+    position: [0.1, 0.2, 0.95]
     fluid: MON-3
     slosh_modes: 3
     geometry: {shape: sphere, radius: 0.443}
     liquid_mass: 250.5
 
-  - name: UOT2    # Figure 12 row 3
-    position: [0.1, 0.2, 0.95]
+  - name: UOT2    # Figure 12 row 2
+    position: [0.1, 0.2, -0.95]
     fluid: MON-3
     slosh_modes: 3
     geometry: {shape: sphere, radius: 0.443}
@@ -63,15 +67,15 @@ tanks:
     geometry: {shape: sphere, radius: 0.443}
     liquid_mass: 24.0
 
-  - name: BFT1    # Figure 12 row 6
-    position: [0.1, -0.95, -0.2]
+  - name: BFT1    # Figure 12 row 7
+    position: [0.1, -0.95, 0.2]
     fluid: MMH
     slosh_modes: 3
     geometry: {shape: sphere, radius: 0.443}
     liquid_mass: 152.0
 
-  - name: UFT2    # Figure 12 row 7
-    position: [0.1, -0.95, 0.2]
+  - name: UFT2    # Figure 12 row 6
+    position: [0.1, -0.95, -0.2]
     fluid: MMH
     slosh_modes: 3
     geometry: {shape: sphere, radius: 0.443}

@@ -1,0 +1,380 @@
+"""GNC, environment and actuator models of the ALINA-like powered descent (issue 6).
+
+Outside the generated plant, as the paper requires (its requirement 6): the scenario file
+names these functions (`gnc.python`, `environment.python`, `stop.python`) and the runtime
+calls them; nothing here is compiled into the model. Frames and signs: docs/conventions.md;
+the inertial frame N is Moon-centred (MCI, non-rotating Moon), F_S the structural frame with
+x_S along the main-engine thrust. The design is described in docs/case-studies.md.
+
+- `moon_gravity`: point-mass lunar gravity at the F_S origin, fed to the plant as g_N.
+- `plan_descent`: the planned trajectory (a 3-DOF point mass with the vehicle's thrust, Isp
+  and mass): braking at a fixed fraction of full thrust with an altitude profile, then from a
+  high gate an Apollo-style approach (quadratic acceleration, meeting position, velocity and
+  a hover acceleration 30 m above the site), then a vertical descent at 1 m/s; the landing
+  site is where the plan lands.
+- `DescentGNC` (`controller`): tracks the plan at its own rate (zero-order hold). Translation:
+  LQR on the translational block of the rigid variant's linear model (input: acceleration);
+  the commanded specific force sets the throttle and the thrust direction. Attitude: LQR on
+  the attitude block (input: torque about the CoM) of the same linear model, so the slosh
+  model runs a controller that does not know about slosh, as in the paper. Actuators: TVC
+  angles solved from the torque demand (gimbal limit and slew rate), throttle (range and rate
+  limit), RCS on-times for roll (minimum on-time).
+- `touchdown`: stop condition, F_S origin at the surface.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.linalg import solve_continuous_are
+
+MU_MOON = 4.9048695e12  # m^3/s^2, lunar gravitational parameter
+R_MOON = 1737.4e3  # m, mean lunar radius (the landing site is on this sphere)
+G0 = 9.80665  # m/s^2, standard gravity (Isp)
+
+
+# ------------------------------------------------------------------------------------------
+# environment and stop condition
+# ------------------------------------------------------------------------------------------
+def moon_gravity(model, spec, options: dict):
+    """Point-mass gravity g_N = -mu r / |r|^3 at the F_S origin r_SN_N [m/s^2]; the CoM is
+    within a metre of it, a relative error of ~1e-6 in g."""
+    mu = float(options.get("mu", MU_MOON))
+
+    def env(t: float, x: np.ndarray) -> dict:
+        r = x[0:3]
+        return {"gravity_N": -mu * r / float(r @ r) ** 1.5}
+
+    return env
+
+
+def touchdown(t: float, x: np.ndarray, y: np.ndarray, model) -> bool:
+    """The F_S origin (engine end of the lander) reaches the mean surface."""
+    return float(np.linalg.norm(x[0:3])) <= R_MOON
+
+
+# ------------------------------------------------------------------------------------------
+# planned trajectory
+# ------------------------------------------------------------------------------------------
+@dataclass
+class Plan:
+    """Planned trajectory: time [s], position and velocity in N [m, m/s], thrust (specific
+    force) acceleration in N [m/s^2], mass [kg]; the landing site and the high-gate time."""
+
+    t: np.ndarray
+    r: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    m: np.ndarray
+    site: np.ndarray
+    t_gate: float
+    v_touch: float
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference position, velocity and thrust acceleration at time t; after the planned
+        touchdown: straight down at the touchdown speed, thrust balancing gravity."""
+        if t >= self.t[-1]:
+            up = self.site / np.linalg.norm(self.site)
+            dt = t - self.t[-1]
+            g = MU_MOON / float(self.site @ self.site)
+            return self.r[-1] - self.v_touch * up * dt, -self.v_touch * up, g * up
+        k = int(np.searchsorted(self.t, t, side="right")) - 1
+        k = min(max(k, 0), self.t.size - 2)
+        w = (t - self.t[k]) / (self.t[k + 1] - self.t[k])
+        lerp = lambda a: (1.0 - w) * a[k] + w * a[k + 1]  # noqa: E731
+        return lerp(self.r), lerp(self.v), lerp(self.a)
+
+
+def plan_descent(r0, v0, m0: float, thrust: float, isp: float, *, throttle: float = 0.92,
+                 gate_altitude: float = 2000.0, gate_speed: float = 40.0,
+                 approach_time: float = 100.0, blend_time: float = 20.0,
+                 terminal_height: float = 30.0, v_touch: float = 1.0, omega_alt: float = 0.05,
+                 dt: float = 0.05, mu: float = MU_MOON, radius: float = R_MOON) -> Plan:
+    """Plan the descent of a point mass from (r0, v0) [m, m/s in N] and mass m0 [kg].
+
+    Braking: thrust acceleration throttle*thrust/m; its vertical part flies the altitude
+    profile h_des(v_h), linear from the initial altitude at the initial horizontal speed to
+    gate_altitude at gate_speed, with a critically damped loop of natural frequency
+    omega_alt [rad/s]; the rest brakes the horizontal velocity. High gate (v_h < gate_speed):
+    the site is fixed on the surface below the gate position advanced by v_h*T/2, and the
+    approach law (`_approach`: quadratic in time, meeting position, velocity and a hover
+    acceleration) brings the vehicle to terminal_height [m] above it in T = approach_time
+    [s] at v_touch [m/s] downwards; a vertical descent at v_touch follows. Over the
+    first blend_time [s] after the gate the command passes smoothly (smoothstep weight) from
+    the braking law to the approach law: a step in thrust and direction would shake the
+    liquid; the approach law, a feedback law, absorbs the difference."""
+    r, v, m = np.array(r0, dtype=float), np.array(v0, dtype=float), float(m0)
+    h0 = float(np.linalg.norm(r)) - radius
+    vh0 = float(np.linalg.norm(v - (v @ r) * r / (r @ r)))
+    if vh0 <= gate_speed:
+        raise ValueError(f"initial horizontal speed {vh0:.1f} m/s is below the gate speed")
+    ts, rs, vs, accs, ms = [], [], [], [], []
+    t, t_gate, site = 0.0, None, None
+    flow = 1.0 / (isp * G0)
+    while True:
+        rn = float(np.linalg.norm(r))
+        up = r / rn
+        hd = float(v @ up)
+        vh = v - hd * up
+        vhn = float(np.linalg.norm(vh))
+        g_vec = -mu * r / rn**3
+        a_max = thrust / m
+        if t_gate is None and vhn < gate_speed:
+            t_gate = t
+            site = _site(r, vh, approach_time, radius)
+        w = 0.0 if t_gate is None else min((t - t_gate) / blend_time, 1.0)
+        if w < 1.0:  # braking law (also during the blend)
+            h_des = gate_altitude + (h0 - gate_altitude) * max(vhn - gate_speed, 0.0) / (
+                vh0 - gate_speed)
+            a_tot = throttle * a_max
+            a_up = (mu / rn**2 - vhn**2 / rn - 2.0 * omega_alt * hd
+                    - omega_alt**2 * (rn - radius - h_des))
+            a_up = min(a_up, a_tot)
+            a_hor = math.sqrt(max(a_tot**2 - a_up**2, 0.0))
+            acc = a_up * up - a_hor * vh / max(vhn, 1e-9)
+        if t_gate is not None:
+            t_go = t_gate + approach_time - t
+            up_site = site / radius
+            if t_go >= 0.5 * dt:
+                a_app = _approach(r, v, g_vec, site + terminal_height * up_site, t_go, v_touch)
+                s_w = w * w * (3.0 - 2.0 * w)
+                acc = a_app if w >= 1.0 else (1.0 - s_w) * acc + s_w * a_app
+            elif rn - radius > 0.0:  # terminal descent: vertical, at v_touch (2 s loop)
+                acc = -g_vec + (-v_touch * up_site - v) / 2.0
+            else:
+                break
+        ts.append(t)
+        rs.append(r.copy())
+        vs.append(v.copy())
+        accs.append(acc.copy())
+        ms.append(m)
+        # semi-implicit Euler at a step small against every time scale of the plan
+        v = v + (g_vec + acc) * dt
+        r = r + v * dt
+        m -= m * float(np.linalg.norm(acc)) * flow * dt
+        t += dt
+        if t > 5000.0 or float(np.linalg.norm(r)) < radius - 100.0:
+            raise ValueError("descent plan did not reach the gate and the site (check the "
+                             "initial state, thrust and gate settings)")
+    ts.append(t)
+    rs.append(r.copy())
+    vs.append(v.copy())
+    accs.append(accs[-1])
+    ms.append(m)
+    return Plan(np.array(ts), np.array(rs), np.array(vs), np.array(accs), np.array(ms),
+                site, float(t_gate), v_touch)
+
+
+def _site(r: np.ndarray, vh: np.ndarray, T: float, radius: float) -> np.ndarray:
+    aim = r + vh * T / 2.0
+    return radius * aim / np.linalg.norm(aim)
+
+
+def _approach(r, v, g_vec, target, t_go: float, v_touch: float) -> np.ndarray:
+    """Thrust acceleration of the approach law: the total acceleration 12 (r_T - r)/t_go^2
+    - 6 (v_T + v)/t_go + a_T meets the target position r_T, velocity v_T = -v_touch up and
+    total acceleration a_T = 0 (thrust balancing gravity, so the vertical descent that
+    follows starts without a step) at t_go = 0 (Apollo-style quadratic guidance)."""
+    up = target / np.linalg.norm(target)
+    a_total = 12.0 * (target - r) / t_go**2 - 6.0 * (-v_touch * up + v) / t_go
+    return a_total - g_vec
+
+
+# ------------------------------------------------------------------------------------------
+# controller design on the rigid variant's linear model
+# ------------------------------------------------------------------------------------------
+def _lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
+    P = solve_continuous_are(A, B, Q, R)
+    return np.linalg.solve(R, B.T @ P)
+
+
+def design_gains(vehicle_file: Path, omega_att: float, omega_pos: float,
+                 zeta: float = 0.8) -> dict:
+    """LQR gains from the linear model of the rigid variant at hover (thrust balancing
+    gravity along x_S, runtime.linearize).
+
+    Attitude block (dphi, omega_SN_S | T_S): Q = diag(q_phi, q_omega), R = I with, per axis,
+    q_phi = (J w^2)^2 and q_omega = (J w c)^2, c^2 = 4 zeta^2 - 2, which for a decoupled axis
+    gives the closed loop J s^2 + 2 zeta w J s + J w^2 (w = omega_att); the CARE solves the
+    coupled problem. Translation block (r_SN_N, v_SN_S | acceleration = F_S/m) the same way
+    with w = omega_pos and unit mass."""
+    from runtime.casestudy import rigid_model
+    from runtime.linearize import linearize, trim
+
+    rigid = rigid_model(vehicle_file, backend="casadi")
+    m = float(rigid.outputs_at(rigid.initial_state(), np.zeros(rigid.nu),
+                               rigid.nominal_params())[rigid.index("y", "m_total")])
+    op = trim(rigid, thrust=m * 1.62, hover=True, balance_torque=True)
+    att_states = ["dphi_x", "dphi_y", "dphi_z", "omega_SN_S_x", "omega_SN_S_y", "omega_SN_S_z"]
+    pos_states = ["r_SN_N_x", "r_SN_N_y", "r_SN_N_z", "v_SN_S_x", "v_SN_S_y", "v_SN_S_z"]
+    lin = linearize(rigid, op, inputs=["F_S_x", "F_S_y", "F_S_z", "T_S_x", "T_S_y", "T_S_z"])
+    ia = [lin.state_names.index(n) for n in att_states]
+    ip = [lin.state_names.index(n) for n in pos_states]
+    c2 = 4.0 * zeta**2 - 2.0
+    A_att, B_att = lin.A[np.ix_(ia, ia)], lin.B[np.ix_(ia, [3, 4, 5])]
+    J = np.diag(np.linalg.inv(B_att[3:, :]))  # B = J^-1 about the F_S origin (lever arms)
+    q = np.concatenate([(J * omega_att**2) ** 2, (J * omega_att) ** 2 * c2])
+    K_att = _lqr(A_att, B_att, np.diag(q), np.eye(3))
+    A_pos, B_pos = lin.A[np.ix_(ip, ip)], lin.B[np.ix_(ip, [0, 1, 2])] * m
+    q = np.concatenate([np.full(3, omega_pos**4), np.full(3, omega_pos**2 * c2)])
+    K_pos = _lqr(A_pos, B_pos, np.diag(q), np.eye(3))
+    return {"K_att": K_att, "K_pos": K_pos, "mass_design": m,
+            "closed_loop_att": np.linalg.eigvals(A_att - B_att @ K_att),
+            "closed_loop_pos": np.linalg.eigvals(A_pos - B_pos @ K_pos)}
+
+
+# ------------------------------------------------------------------------------------------
+# the controller
+# ------------------------------------------------------------------------------------------
+def _C_NS(q: np.ndarray) -> np.ndarray:
+    q0, q1, q2, q3 = q / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
+        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]])
+
+
+class DescentGNC:
+    """Guidance (plan), navigation (true state, optional noise) and control, at the scenario's
+    GNC rate. The LQR is designed on the rigid variant of the vehicle file (`spec.source`).
+    Options (scenario `gnc.options`; defaults in brackets): omega_att [0.6 rad/s],
+    omega_pos [0.1 rad/s], throttle (planned braking fraction) [0.92],
+    gate_altitude [2000 m], gate_speed [40 m/s], approach_time [100 s], blend_time [20 s],
+    terminal_height [30 m], v_touch [1 m/s], plan_state [none: plan from the first update's state],
+    tvc_rate_deg_s [10], throttle_rate [0.5 /s], rcs_min_on [0.05] (fraction of the GNC
+    period), attitude_noise_deg [0], rate_noise_deg_s [0], seed [0]."""
+
+    def __init__(self, model, spec, options: dict):
+        self.model, self.spec, self.opt = model, spec, dict(options)
+        self.gains = design_gains(Path(spec.source), float(self.opt.get("omega_att", 0.6)),
+                                  float(self.opt.get("omega_pos", 0.1)))
+        self.engine = next(p for p in spec.propulsion if p.kind == "engine")
+        self.rcs = next((p for p in spec.propulsion if p.kind != "engine"), None)
+        self._t_last: float | None = None  # GNC period from successive calls (rate limits)
+        self.plan: Plan | None = None
+        self.t0 = 0.0  # simulation time of the plan's start [s]
+        self.tvc = np.zeros(2)
+        self.throttle = float(self.opt.get("throttle", 0.92))
+        self.rng = np.random.default_rng(int(self.opt.get("seed", 0)))
+        self.log: list[tuple] = []  # (t, |r - r_ref| [m], throttle, tvc_y, tvc_z [rad])
+        i = model.index
+        self._iy = {k: i("y", k) for k in ("m_total", "com_S_x", "com_S_y", "com_S_z")}
+
+    # --- the pieces -------------------------------------------------------------------------
+    def _make_plan(self, view) -> Plan:
+        """The plan from the state at the first update, or from `plan_state` (position and
+        velocity in N [m, m/s], mass [kg], time [s] on the simulation clock): a run that
+        starts part-way can track the very plan of a longer one."""
+        o = self.opt
+        given = o.get("plan_state")
+        if given is not None:
+            r, v = np.asarray(given["position"], float), np.asarray(given["velocity"], float)
+            m, self.t0 = float(given["mass"]), float(given["time"])
+        else:
+            x = view.x
+            r, v = x[0:3], _C_NS(x[3:7]) @ x[7:10]
+            m, self.t0 = float(view.y[self._iy["m_total"]]), view.t
+        return plan_descent(r, v, m, self.engine.thrust,
+                            self.engine.isp, throttle=float(o.get("throttle", 0.92)),
+                            gate_altitude=float(o.get("gate_altitude", 2000.0)),
+                            gate_speed=float(o.get("gate_speed", 40.0)),
+                            approach_time=float(o.get("approach_time", 100.0)),
+                            blend_time=float(o.get("blend_time", 20.0)),
+                            terminal_height=float(o.get("terminal_height", 30.0)),
+                            v_touch=float(o.get("v_touch", 1.0)))
+
+    def _attitude_reference(self, d: np.ndarray) -> np.ndarray:
+        """C_NS of the desired attitude: x_S along the thrust direction d, z_S as close as
+        possible to the orbit normal (the plan's plane), so roll stays put."""
+        n = np.cross(self.plan.r[0], self.plan.v[0])
+        n /= np.linalg.norm(n)
+        y = np.cross(n, d)
+        y /= np.linalg.norm(y)
+        return np.column_stack([d, y, np.cross(d, y)])
+
+    def _tvc_for(self, torque: np.ndarray, level: float, com: np.ndarray) -> np.ndarray:
+        """Gimbal angles (about y_S, z_S) whose engine torque about the CoM gives the demanded
+        pitch and yaw torque (small-angle solve, exact lever arm)."""
+        unit = self.engine.units[0]
+        lever = np.asarray(unit.position) - com
+        f = level * self.engine.thrust * np.asarray(unit.direction)
+        base = np.cross(lever, f)
+        # rotating f by a about y_S adds a (y x f), about z_S adds a (z x f)
+        jac = np.column_stack([np.cross(lever, np.cross([0.0, 1.0, 0.0], f)),
+                               np.cross(lever, np.cross([0.0, 0.0, 1.0], f))])
+        sol, *_ = np.linalg.lstsq(jac[1:, :], (torque - base)[1:], rcond=None)
+        return sol
+
+    # --- one update -----------------------------------------------------------------------
+    def __call__(self, t: float, view) -> dict:
+        if self.plan is None:
+            self.plan = self._make_plan(view)
+        x, o = view.x, self.opt
+        r, q = x[0:3], x[3:7]
+        C = _C_NS(q)
+        v = C @ x[7:10]
+        w = x[10:13].copy()
+        sig_a = math.radians(float(o.get("attitude_noise_deg", 0.0)))
+        sig_w = math.radians(float(o.get("rate_noise_deg_s", 0.0)))
+        if sig_a > 0.0:  # navigation error: a small random rotation of the estimate
+            e = self.rng.normal(0.0, sig_a, 3)
+            C = C @ (np.eye(3) + np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]]))
+        if sig_w > 0.0:
+            w = w + self.rng.normal(0.0, sig_w, 3)
+        m = float(view.y[self._iy["m_total"]])
+        com = np.array([view.y[self._iy[k]] for k in ("com_S_x", "com_S_y", "com_S_z")])
+        r_ref, v_ref, a_ref = self.plan.at(t - self.t0)
+        # translation: LQR on position and velocity errors (N components; the design
+        # model's velocity was in F_S at the identity attitude, the same numbers)
+        err = np.concatenate([r - r_ref, v - v_ref])
+        a_cmd = a_ref - self.gains["K_pos"] @ err
+        # throttle from the commanded specific force, rate-limited and within range
+        lo, hi = self.engine.throttle_range
+        x_body = C[:, 0]
+        want = m * float(a_cmd @ x_body) / self.engine.thrust  # the part the engine can give now
+        dt = 0.05 if self._t_last is None else max(t - self._t_last, 1e-6)
+        self._t_last = t
+        step = float(o.get("throttle_rate", 0.5)) * dt
+        self.throttle = float(np.clip(np.clip(want, lo, hi), self.throttle - step,
+                                      self.throttle + step))
+        # attitude: thrust axis along the commanded acceleration
+        d = a_cmd / np.linalg.norm(a_cmd)
+        C_err = self._attitude_reference(d).T @ C  # body relative to desired
+        e = 0.5 * np.array([C_err[2, 1] - C_err[1, 2], C_err[0, 2] - C_err[2, 0],
+                            C_err[1, 0] - C_err[0, 1]])
+        torque = -self.gains["K_att"] @ np.concatenate([e, w])
+        tvc = self._tvc_for(torque, self.throttle, com)
+        lim = self.engine.gimbal_max
+        slew = math.radians(float(o.get("tvc_rate_deg_s", 10.0))) * dt
+        self.tvc = np.clip(np.clip(tvc, -lim, lim), self.tvc - slew, self.tvc + slew)
+        cmd = {"throttle": {self.engine.name: self.throttle},
+               "tvc": {self.engine.name: (float(self.tvc[0]), float(self.tvc[1]))}}
+        if self.rcs is not None:
+            cmd["thrusters"] = {self.rcs.name: self._rcs_roll(float(torque[0]), com)}
+        self.log.append((t, float(np.linalg.norm(r - r_ref)), self.throttle,
+                         float(self.tvc[0]), float(self.tvc[1])))
+        return cmd
+
+    def _rcs_roll(self, torque_x: float, com: np.ndarray) -> list[float]:
+        """On-time fractions of the thrusters whose torque about x_S has the demanded sign,
+        sized by their combined roll torque; below the minimum on-time nothing fires."""
+        levels, arms = [], []
+        for u in self.rcs.units:
+            arms.append(float(np.cross(np.asarray(u.position) - com,
+                                       self.rcs.thrust * np.asarray(u.direction))[0]))
+        arms_arr = np.array(arms)
+        use = np.sign(arms_arr) == np.sign(torque_x)
+        cap = float(np.sum(np.abs(arms_arr[use]))) if torque_x != 0.0 else 0.0
+        duty = abs(torque_x) / cap if cap > 0.0 else 0.0
+        duty = 0.0 if duty < float(self.opt.get("rcs_min_on", 0.05)) else min(duty, 1.0)
+        levels = [duty if (ok and abs(a) > 1e-9) else 0.0 for ok, a in zip(use, arms_arr,
+                                                                         strict=True)]
+        return levels
+
+
+def controller(model, spec, options: dict) -> DescentGNC:
+    """Scenario `gnc.python` entry: the GNC of the ALINA-like descent."""
+    return DescentGNC(model, spec, options)

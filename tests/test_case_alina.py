@@ -1,0 +1,135 @@
+"""ALINA-like closed-loop descent (issue 6): both models land, slosh shows, angles stay valid.
+
+`make test` runs the final approach and landing from 3.2 km (scenarios/alina_terminal.yaml,
+~130 s of flight, both models); the whole descent from 15 km is the slow test. Tolerances
+(docs/case-studies.md): touchdown within 5 m of the site, vertical speed within 0.5 m/s of
+the planned 1 m/s, horizontal speed below 0.5 m/s, tilt below 3 deg, rate below 1 deg/s.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from generator.vehicle import load_vehicle
+from runtime.case_alina import position_error, summarize
+from runtime.casestudy import ROOT, rigid_model, rigid_variant_path, run_pair
+from runtime.simulate import Simulation
+
+TERMINAL = ROOT / "scenarios" / "alina_terminal.yaml"
+DESCENT = ROOT / "scenarios" / "alina_descent.yaml"
+VEHICLE = ROOT / "vehicles" / "alina_like.yaml"
+sys.path.insert(0, str(ROOT / "scenarios"))
+from gnc.alina import _C_NS, R_MOON, plan_descent  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def terminal():
+    pair = run_pair(TERMINAL)
+    return pair, summarize(pair)
+
+
+def _check_landing(summary: dict) -> None:
+    for kind in ("slosh", "rigid"):
+        s = summary[kind]
+        td = s["touchdown"]
+        assert s["stopped"].startswith("stop condition"), (kind, s["stopped"])
+        assert td["position_error_m"] < 5.0, (kind, td)
+        assert abs(td["vertical_speed_m_s"] + 1.0) < 0.5, (kind, td)
+        assert td["horizontal_speed_m_s"] < 0.5, (kind, td)
+        assert td["tilt_deg"] < 3.0, (kind, td)
+        assert td["rate_deg_s"] < 1.0, (kind, td)
+        assert not s["flameout"], (kind, s["flameout"])
+
+
+def _check_slosh_shows(pair: dict, summary: dict) -> None:
+    (s_sim, s_res), (r_sim, r_res) = pair["slosh"], pair["rigid"]
+    assert r_sim.model.n_modes == 0 and s_sim.model.n_modes == 24
+    # the slosh run flies another trajectory: compare positions at common sample times
+    n = min(len(s_res.t), len(r_res.t))
+    assert np.allclose(s_res.time[:n], r_res.time[:n])
+    dr = np.linalg.norm(s_res.X[:n, 0:3] - r_res.X[:n, 0:3], axis=1)
+    assert dr.max() > 1e-3, dr.max()
+    _, e_s = position_error(s_sim, s_res)
+    _, e_r = position_error(r_sim, r_res)
+    assert not np.allclose(e_s[:n], e_r[:n], rtol=1e-6, atol=1e-6)
+    # pendula moved, and stayed inside the validity bound of the small-angle model
+    sl = summary["slosh"]
+    assert sl["max_pendulum_angle_deg"] > 0.05, sl["max_pendulum_angle_deg"]
+    for row in s_res.info["monitor"]:
+        assert row["time_beyond_bound_s"] == 0.0, row
+        assert row["max_angle_deg"] < 15.0, row
+
+
+def test_both_models_land(terminal) -> None:
+    _check_landing(terminal[1])
+
+
+def test_slosh_run_differs_and_angles_stay_valid(terminal) -> None:
+    _check_slosh_shows(*terminal)
+
+
+def test_rigid_variant_preserves_mass_and_com() -> None:
+    """The rigid variant freezes the liquid at its CoM: same vehicle mass and CoM as the slosh
+    model with its pendula at rest, at every fill (eqs. (1) and (2) on both sides)."""
+    slosh_spec, rigid_spec = load_vehicle(VEHICLE), load_vehicle(rigid_variant_path(VEHICLE))
+    from runtime.model import load_model
+    from runtime.scenario import load_scenario
+
+    sc = load_scenario(TERMINAL)
+    sc.gnc = sc.environment = sc.stop = None
+    sims = [Simulation(sc, load_model(ROOT / "generated" / "alina_like", backend="c"),
+                       slosh_spec),
+            Simulation(sc, rigid_model(VEHICLE), rigid_spec)]
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        caps = sims[0].mci.capacities()
+        masses = np.where(caps > 20.0, rng.uniform(0.0, 1.0, caps.size) * caps,
+                          sims[0].mci.initial_masses())
+        outs = []
+        for sim in sims:
+            x = sim.model.initial_state()
+            x[13:] = 0.0  # pendula at rest on their tank axes
+            y = sim._outputs(0.0, x, masses)
+            outs.append([y[sim.model.index("y", k)]
+                         for k in ("m_total", "com_S_x", "com_S_y", "com_S_z")])
+        assert np.allclose(outs[0], outs[1], rtol=1e-12, atol=1e-12), outs
+
+
+def test_plan_lands_on_its_site() -> None:
+    """The guidance alone (3-DOF plan from the PDI state): it ends on the site at the touchdown
+    velocity, within the propellant loaded, never below the surface."""
+    from runtime.scenario import load_scenario
+
+    sc = load_scenario(DESCENT)
+    sim = Simulation(sc)
+    x0 = np.array([sc.initial.get(n, v) for n, v in zip(sim.model.states,
+                                                         sim.model.initial_state(), strict=True)])
+    loads = sim.mci.initial_masses()
+    m0 = float(sum(loads[k] for k in sim.mci.tables))  # draining propellant [kg]
+    mass = float(sim._outputs(0.0, x0, loads)[sim.model.index("y", "m_total")])
+    C = _C_NS(x0[3:7])
+    keys = ("throttle", "gate_altitude", "gate_speed", "approach_time", "blend_time", "v_touch")
+    engine = sim.spec.propulsion[0]
+    plan = plan_descent(x0[0:3], C @ x0[7:10], mass, engine.thrust, engine.isp,
+                        **{k: sc.gnc_options[k] for k in keys})
+    up = plan.site / np.linalg.norm(plan.site)
+    assert np.linalg.norm(plan.r[-1] - plan.site) < 0.5
+    v = plan.v[-1]
+    assert abs(v @ up + plan.v_touch) < 0.2 and np.linalg.norm(v - (v @ up) * up) < 0.1, v
+    assert mass - plan.m[-1] < m0  # within the propellant loaded
+    assert np.min(np.linalg.norm(plan.r, axis=1)) > R_MOON - 0.5
+    thrust = np.linalg.norm(plan.a, axis=1) * plan.m
+    lo, hi = engine.throttle_range
+    assert np.all(thrust <= hi * engine.thrust * 1.0001)
+    assert np.all(thrust >= lo * engine.thrust * 0.9999)
+
+
+@pytest.mark.slow
+def test_full_descent_from_15_km() -> None:
+    pair = run_pair(DESCENT)
+    summary = summarize(pair)
+    _check_landing(summary)
+    _check_slosh_shows(pair, summary)
