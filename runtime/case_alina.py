@@ -28,6 +28,8 @@ def run(out_dir: Path, progress=None, scenario: Path = SCENARIO, **overrides) ->
     for kind, (_sim, res) in pair.items():
         res.write_npz(out_dir / f"{kind}.npz")
     summary = summarize(pair)
+    summary["scenario"] = Path(scenario).name
+    summary["description"] = pair["slosh"][0].sc.description
     summary["total_wall_s"] = time.perf_counter() - t0
     summary["figures"] = [p.name for p in figures(pair, out_dir)]
     write_json(out_dir / "summary.json", summary)
@@ -97,7 +99,8 @@ def summarize(pair: dict) -> dict:
 
 
 def format_summary(s: dict) -> str:
-    lines = ["ALINA-like powered descent, 15 km to touchdown      slosh model    rigid body"]
+    title = s.get("description", "ALINA-like powered descent")[:46]
+    lines = [f"{title:<48} {'slosh model':>12} {'rigid body':>12}"]
     rows = [
         ("touchdown time [s]", lambda d: d["touchdown"]["time_s"], "{:.1f}"),
         ("touchdown position error [m]", lambda d: d["touchdown"]["position_error_m"], "{:.2f}"),

@@ -141,8 +141,10 @@ def rigid_model(vehicle_file: str | Path, backend: str = "c"):
     from runtime.model import load_model
 
     spec = load_vehicle(vehicle_file)
-    if all(t.n_modes == 0 for t in spec.tanks):
-        return load_model(Path(vehicle_file), backend=backend)
+    if all(t.n_modes == 0 for t in spec.tanks):  # e.g. a variant itself: keep it in build/
+        inside = Path(vehicle_file).resolve().is_relative_to(VARIANTS.resolve())
+        out = gen_build(Path(vehicle_file), VARIANT_MODELS if inside else ROOT / "generated")
+        return load_model(out.out_dir, backend=backend)
     path = rigid_variant(vehicle_file, build=False)
     return load_model(gen_build(path, VARIANT_MODELS).out_dir, backend=backend)
 
