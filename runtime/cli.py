@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     from runtime.campaign import add_campaign_parser
 
     add_campaign_parser(sub)
+    from runtime.casestudy import add_casestudy_parser
+
+    add_casestudy_parser(sub)
     return parser
 
 
