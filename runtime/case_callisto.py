@@ -1,0 +1,312 @@
+"""CALLISTO-like return to launch site, closed loop: slosh model against its rigid variant.
+
+    from runtime.case_callisto import run
+    summary = run(Path("results/callisto"))   # NPZ of both runs, figures, summary dict
+
+The scenario (scenarios/callisto_rtls.yaml) and its GNC/environment (scenarios/gnc/callisto.py)
+are run twice with the same controller: on generated/callisto_like (LOX and LH2 pendula) and on
+the rigid variant (runtime.casestudy.rigid_variant, generated into build/generated/). See
+docs/case-study-callisto.md. `python -m runtime.case_callisto [OUT]` writes results/callisto/.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from runtime.casestudy import ROOT, rigid_variant
+
+SCENARIO = ROOT / "scenarios" / "callisto_rtls.yaml"
+VEHICLE = ROOT / "vehicles" / "callisto_like.yaml"
+RIGID_ROOT = ROOT / "build" / "generated"
+TANKS = ("LOX", "LH2")
+
+
+def simulation(rigid: bool, scenario: Path = SCENARIO, **overrides):
+    """The assembled Simulation of one variant (overrides: Scenario attributes, e.g. duration)."""
+    from generator.vehicle import load_vehicle
+    from runtime.model import load_model
+    from runtime.scenario import load_scenario
+    from runtime.simulate import Simulation
+
+    sc = load_scenario(scenario)
+    for key, value in overrides.items():
+        setattr(sc, key, value)
+    if rigid:
+        spec = load_vehicle(rigid_variant(sc.vehicle, out_root=RIGID_ROOT))
+        model = load_model(RIGID_ROOT / spec.name, backend="c")
+    else:
+        spec = load_vehicle(sc.vehicle)
+        model = load_model(sc.vehicle, backend="c")
+    return Simulation(sc, model, spec)
+
+
+# The landing-burn-only case of the fast tests: the engine-first aerodynamic descent from a
+# stated state (2.5 km up, 60 m downrange, falling at 120 m/s, 600 kg of propellant left, as
+# at the end of the full flight's descent), the pendula suppressed for the first 3 s and
+# released from 3 deg, then the landing burn to touchdown.
+LANDING = {
+    "initial": {"r_SN_N_x": 2500.0, "r_SN_N_z": 60.0, "v_SN_S_x": -120.0, "v_SN_S_z": -5.0},
+    "loads_kg": {"LOX": 500.0, "LH2": 100.0},
+    "suppressed_s": 3.0,
+    "restart_deg": 3.0,
+    "duration": 80.0,
+}
+
+
+def landing_simulation(rigid: bool):
+    """Simulation of the landing-burn-only case (LANDING) for one variant."""
+    import dataclasses
+
+    from runtime.slosh_laws import SuppressionWindow
+
+    sim = simulation(rigid)
+    sc = sim.sc
+    tanks = tuple(dataclasses.replace(t, liquid_mass=LANDING["loads_kg"].get(t.name,
+                                                                            t.liquid_mass))
+                  for t in sim.spec.tanks)
+    spec = dataclasses.replace(sim.spec, tanks=tanks)
+    sc.initial = dict(LANDING["initial"])
+    sc.duration = LANDING["duration"]
+    sc.phases = {}
+    rs = math.radians(LANDING["restart_deg"])
+    sc.windows = [SuppressionWindow(("*",), 0.0, LANDING["suppressed_s"],
+                                    {f"{t}_1": (rs, 0.0, 0.0, 0.0) for t in TANKS})]
+    sc.gnc_options = {**sc.gnc_options, "start_phase": "descent"}
+    from runtime.simulate import Simulation
+
+    return Simulation(sc, sim.model, spec)
+
+
+def run_landing(rigid: bool, progress=None):
+    sim = landing_simulation(rigid)
+    res = sim.run(progress)
+    res.info["gnc_events"] = list(sim.controller.events)
+    return res
+
+
+def run_variant(rigid: bool, progress=None, **overrides):
+    """Run one variant; returns (Results, controller) (the controller keeps its phase log)."""
+    sim = simulation(rigid, **overrides)
+    res = sim.run(progress)
+    res.info["gnc_events"] = list(sim.controller.events)
+    return res, sim.controller
+
+
+def run(out_dir: Path, progress=None) -> dict:
+    """Slosh and rigid runs, both Results as NPZ in out_dir, the figures, the summary."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda frac: None)
+    slosh, _ = run_variant(False, lambda f: say(0.5 * f))
+    rigid, _ = run_variant(True, lambda f: say(0.5 + 0.5 * f))
+    slosh.write_npz(out_dir / "callisto_slosh.npz")
+    rigid.write_npz(out_dir / "callisto_rigid.npz")
+    paths = figures(slosh, rigid, out_dir)
+    summ = summary(slosh, rigid)
+    summ["figures"] = [str(p) for p in paths]
+    (out_dir / "summary.json").write_text(json.dumps(summ, indent=1) + "\n")
+    return summ
+
+
+# ------------------------------------------------------------------------------------------
+# measurements
+# ------------------------------------------------------------------------------------------
+def _C_NS(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (samples x 3 x 3) from quaternions (samples x 4)."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    q0, q1, q2, q3 = q.T
+    return np.stack([
+        np.stack([1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)], 1),
+        np.stack([2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)], 1),
+        np.stack([2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)], 1),
+    ], 1)
+
+
+def trajectory(res) -> dict[str, np.ndarray]:
+    """Time, position and velocity in N, pitch of the thrust axis [deg], throttle, a_x."""
+    ch = res.channels()
+    q = np.stack([ch[f"q_SN_{i}"] for i in range(4)], 1)
+    C = _C_NS(q)
+    v_S = np.stack([ch[f"v_SN_S_{c}"] for c in "xyz"], 1)
+    r = np.stack([ch[f"r_SN_N_{c}"] for c in "xyz"], 1)
+    v = np.einsum("kij,kj->ki", C, v_S)
+    x_S = C[:, :, 0]
+    return {"t": ch["time"], "r": r, "v": v, "pitch_deg": np.degrees(np.arctan2(x_S[:, 2],
+                                                                                 x_S[:, 0])),
+            "thrust": ch["thrust_total"], "f_x": ch["f_S_x"], "m": ch["m_total"]}
+
+
+def angles_deg(res, tank: str) -> tuple[np.ndarray, np.ndarray]:
+    ch = res.channels()
+    return np.degrees(ch[f"theta_y_{tank}_1"]), np.degrees(ch[f"theta_z_{tank}_1"])
+
+
+def suppressed(res, tank: str) -> np.ndarray:
+    ch = res.channels()
+    key = f"suppressed_{tank}"
+    return ch[key] > 0.5 if key in ch else np.zeros(len(ch["time"]), bool)
+
+
+def touchdown(res) -> dict:
+    """Position and velocity error at the last sample (the stop condition: base at the pad)."""
+    tr = trajectory(res)
+    r, v = tr["r"][-1], tr["v"][-1]
+    return {"t": float(tr["t"][-1]), "position_error_m": float(math.hypot(r[1], r[2])),
+            "altitude_m": float(r[0]), "vertical_speed_m_s": float(-v[0]),
+            "lateral_speed_m_s": float(math.hypot(v[1], v[2])),
+            "tilt_deg": float(abs(tr["pitch_deg"][-1])), "landed": bool(res.info["stopped"])}
+
+
+def _max_angle(res) -> dict:
+    ch = res.channels()
+    best = {"deg": 0.0, "mode": "", "t": 0.0, "altitude_m": 0.0}
+    for tank in TANKS:
+        key = f"theta_y_{tank}_1"
+        if key not in ch:
+            continue
+        psi = np.degrees(np.arccos(np.clip(np.cos(ch[key]) * np.cos(ch[f"theta_z_{tank}_1"]),
+                                           -1, 1)))
+        i = int(np.argmax(psi))
+        if psi[i] > best["deg"]:
+            best = {"deg": float(psi[i]), "mode": f"{tank}_1", "t": float(ch["time"][i]),
+                    "altitude_m": float(ch["r_SN_N_x"][i])}
+    return best
+
+
+def summary(slosh, rigid) -> dict:
+    """Touchdown errors, largest pendulum angle (where), propellant used, run times, and the
+    position difference slosh - rigid."""
+    out = {}
+    for name, res in (("slosh", slosh), ("rigid", rigid)):
+        used = res.info["propellant_used"]
+        tank_names = [n[len("m_liq_"):] for n in res.channels() if n.startswith("m_liq_")]
+        out[name] = {
+            "touchdown": touchdown(res),
+            "max_pendulum_angle": _max_angle(res),
+            "propellant_used_kg": {n: float(u) for n, u in zip(tank_names, used, strict=True)},
+            "propellant_used_total_kg": float(sum(used)),
+            "flight_time_s": float(res.info["duration"]),
+            "wall_s": float(res.info["wall_seconds"]),
+            "speed_x_real_time": float(res.info["duration"] / max(res.info["wall_seconds"],
+                                                                  1e-9)),
+            "gnc_events": [(float(t), p) for t, p in res.info.get("gnc_events", [])],
+            "warnings": list(res.info.get("warnings", [])),
+        }
+    a, b = trajectory(slosh), trajectory(rigid)
+    n = min(len(a["t"]), len(b["t"]))
+    diff = np.linalg.norm(a["r"][:n] - b["r"][:n], axis=1)
+    out["position_difference_max_m"] = float(np.max(diff))
+    return out
+
+
+def format_summary(s: dict) -> str:
+    lines = []
+    for name in ("slosh", "rigid"):
+        d, td, ma = s[name], s[name]["touchdown"], s[name]["max_pendulum_angle"]
+        lines.append(
+            f"{name:5s}: touchdown t = {td['t']:.1f} s, {td['position_error_m']:.2f} m from the "
+            f"pad, vertical {td['vertical_speed_m_s']:.2f} m/s, lateral "
+            f"{td['lateral_speed_m_s']:.2f} m/s, tilt {td['tilt_deg']:.1f} deg; propellant "
+            f"{d['propellant_used_total_kg']:.0f} kg; {d['flight_time_s']:.0f} s in "
+            f"{d['wall_s']:.1f} s ({d['speed_x_real_time']:.1f}x real time)")
+        if ma["mode"]:
+            lines.append(f"       max pendulum angle {ma['deg']:.2f} deg ({ma['mode']}, "
+                         f"t = {ma['t']:.1f} s, altitude {ma['altitude_m']:.0f} m)")
+    lines.append(f"largest position difference slosh - rigid: "
+                 f"{s['position_difference_max_m']:.2f} m")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------------
+# figures
+# ------------------------------------------------------------------------------------------
+def _shade(ax, t: np.ndarray, mask: np.ndarray, label: str | None) -> None:
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    for k, (i, j) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+        ax.axvspan(t[i], t[min(j, len(t) - 1)], color="0.85", zorder=0,
+                   label=label if k == 0 else None)
+
+
+def figures(slosh, rigid, out_dir: Path) -> list[Path]:
+    """Figure 21 (pendulum angles of both tanks, suppressed intervals shaded) and the flight
+    profiles slosh vs rigid (altitude, downrange, velocity, throttle, axial acceleration)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    t = slosh.channels()["time"]
+    fig, axes = plt.subplots(len(TANKS), 1, figsize=(9, 6), sharex=True)
+    for ax, tank in zip(axes, TANKS, strict=True):
+        ty, tz = angles_deg(slosh, tank)
+        _shade(ax, t, suppressed(slosh, tank), "suppressed")
+        ax.plot(t, ty, lw=0.8, label=r"$\theta_y$")
+        ax.plot(t, tz, lw=0.8, label=r"$\theta_z$")
+        ax.set_ylabel(f"{tank} angle [deg]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle("CALLISTO-like RTLS: pendulum angles (cf. paper Fig. 21)")
+    fig.tight_layout()
+    paths.append(out_dir / "fig21_pendulum_angles.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    a, b = trajectory(slosh), trajectory(rigid)
+    fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
+    panels = [
+        ("altitude [m]", lambda d: d["r"][:, 0]),
+        ("downrange z_N [m]", lambda d: d["r"][:, 2]),
+        ("vertical velocity [m/s]", lambda d: d["v"][:, 0]),
+        ("thrust axis pitch [deg]", lambda d: d["pitch_deg"]),
+        ("thrust [kN]", lambda d: d["thrust"] / 1e3),
+        ("axial specific force f_x [m/s²]", lambda d: d["f_x"]),
+    ]
+    for ax, (label, fn) in zip(axes.ravel(), panels, strict=True):
+        ax.plot(a["t"], fn(a), lw=0.9, label="slosh")
+        ax.plot(b["t"], fn(b), lw=0.9, ls="--", label="rigid")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle("CALLISTO-like RTLS: flight profile, slosh vs rigid")
+    fig.tight_layout()
+    paths.append(out_dir / "callisto_profiles.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    n = min(len(a["t"]), len(b["t"]))
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    ax.semilogy(a["t"][:n], np.linalg.norm(a["r"][:n] - b["r"][:n], axis=1) + 1e-6)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("|r_slosh - r_rigid| [m]")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out_dir / "callisto_position_difference.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    out = Path(argv[0]) if argv else ROOT / "results" / "callisto"
+    t0 = time.perf_counter()
+    s = run(out)
+    print(format_summary(s))
+    print(f"figures and NPZ in {out} ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
