@@ -64,7 +64,9 @@ def cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_shipped_scenario_set():
-    assert sorted(p.stem for p in SCENARIOS.glob("*.yaml")) == SHIPPED
+    # campaign_*.yaml are campaign files (docs/campaigns.md), not scenarios
+    assert sorted(p.stem for p in SCENARIOS.glob("*.yaml")
+                  if not p.stem.startswith("campaign_")) == SHIPPED
 
 
 @pytest.mark.parametrize("name", SHIPPED)
