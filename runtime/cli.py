@@ -80,6 +80,8 @@ def build_parser() -> argparse.ArgumentParser:
     from runtime.casestudy import add_casestudy_parser
 
     add_casestudy_parser(sub)
+    b = sub.add_parser("bench", help="benchmarks with same-run baselines (make bench)")
+    b.set_defaults(func=lambda args: __import__("runtime.bench", fromlist=["main"]).main())
     return parser
 
 
