@@ -704,13 +704,15 @@ def _ritz_solve(geometry: Geometry, h: float, n_basis: int | None) -> _Modes:
 
 def _check_ritz_range(geometry: Geometry, h: float) -> None:
     r = geometry.radius
-    if h < RITZ_MIN_DEPTH * r:
+    slack = 1e-12 * r  # depths come back from masses: allow the round trip's rounding
+    if h < RITZ_MIN_DEPTH * r - slack:
         raise ValueError(
             f"depth {h!r} m is below the Ritz solver's range (>= {RITZ_MIN_DEPTH} R = "
             f"{RITZ_MIN_DEPTH * r!r} m)"
         )
     top_centre = geometry.height - r
-    if isinstance(geometry, (Sphere, Capsule)) and h > top_centre + RITZ_MAX_DOME_HEIGHT * r:
+    if isinstance(geometry, (Sphere, Capsule)) and (
+            h > top_centre + RITZ_MAX_DOME_HEIGHT * r + slack):
         raise ValueError(
             f"depth {h!r} m is above the Ritz solver's range (free surface at most "
             f"{RITZ_MAX_DOME_HEIGHT} R above the top-dome centre, depth <= "
@@ -847,7 +849,9 @@ def _depth_grid(geometry: Geometry, n_points: int, lo: float, hi: float) -> list
     pieces = []
     for a, b, k in zip(breaks[:-1], breaks[1:], counts, strict=True):
         t = np.linspace(0.0, 1.0, int(k))
-        pieces.append(a + (b - a) * 0.5 * (1.0 - np.cos(np.pi * t)))
+        x = a + (b - a) * 0.5 * (1.0 - np.cos(np.pi * t))
+        x[0], x[-1] = a, b  # exact ends: b (1 + ulp) would leave the solver's range
+        pieces.append(x)
     return pieces
 
 

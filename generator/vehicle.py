@@ -175,6 +175,8 @@ def _fluid(node: Map) -> tuple[str, FluidSpec | None]:
         f = node.mapping("fluid", ("name", "density", "viscosity"), ("name", "density",
                                                                        "viscosity"))
         name = f.string("name")
+        if not name.strip() or not name.isprintable():
+            f.fail("name", name, "a non-empty one-line name")
         return name, FluidSpec(name, f.number("density", positive=True),
                                f.number("viscosity", positive=True))
     name = node.string("fluid")
@@ -197,7 +199,8 @@ def _geometry(node: Map) -> GeometrySpec | None:
         if g.get("length") is not None:
             g.fail("length", g.get("length"), "no length for a sphere")
         return GeometrySpec(shape, radius, 0.0)
-    length = g.number("length", positive=(shape == "cylinder"), nonnegative=True)
+    # a capsule of length 0 is a sphere: say so rather than fail later on the liquid mass
+    length = g.number("length", positive=True)
     return GeometrySpec(shape, radius, length)
 
 
@@ -423,6 +426,8 @@ def _propulsor(file: str, path: str, raw: Any, kind: str, tanks: dict[str, TankS
                     raise VehicleError(file, where, show(tname),
                                        "a tank with geometry or table (so it can drain)")
             branches.append(tuple(branch))
+        if not branches:  # an engine fed by nothing would flame out at once
+            feed.fail(key, feed.get(key), "a non-empty list of branches (lists of tank names)")
         feeds.append((key, tuple(branches)))
     keys = {k for k, _ in feeds}
     mr = node.get("mixture_ratio")

@@ -55,9 +55,16 @@ def cmd_simulate(args) -> int:
     written = [p for p in (csv_path and res.write_csv(csv_path),
                            npz_path and res.write_npz(npz_path)) if p]
     info = res.info
-    rt = sc.duration / info["wall_seconds"] if info["wall_seconds"] > 0 else float("inf")
-    print(f"{model.name}: {sc.duration:g} s simulated in {info['wall_seconds']:.2f} s "
+    flown = info["duration"]  # shorter than requested when a stop condition ended the run
+    rt = flown / info["wall_seconds"] if info["wall_seconds"] > 0 else float("inf")
+    print(f"{model.name}: {flown:g} s simulated in {info['wall_seconds']:.2f} s "
           f"({rt:.1f}x real time, {info['backend']} backend, {info['integrator']})")
+    if info.get("stopped"):
+        print(f"  stopped: {info['stopped']}")
+    for t, what, event in res.events:
+        print(f"  event t = {t:.6g} s: {what} {event}")
+    for w in info.get("warnings", []):
+        print(f"  warning: {w}")
     for p in written:
         print(f"  wrote {p}")
     return 0

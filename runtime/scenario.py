@@ -66,7 +66,7 @@ class Scenario:
     throttle: dict[str, float] = field(default_factory=dict)  # constant engine commands
     tvc: dict[str, tuple[float, float]] = field(default_factory=dict)  # rad
     thrusters: dict[str, list[float]] = field(default_factory=dict)
-    gnc: Callable | None = None  # controller(t, sensors, options) -> commands, at gnc_rate
+    gnc: Callable | None = None  # factory(model, spec, options) -> controller(t, view) -> dict
     gnc_rate: float = 0.0  # Hz
     gnc_options: dict = field(default_factory=dict)
     stop: Callable | None = None  # stop(t, x, y, model) -> bool, checked every step
@@ -387,3 +387,21 @@ def apply_loads(sc: Scenario, spec):
             tank = replace(tank, liquid_mass=sc.loads[tank.name])
         tanks.append(tank)
     return replace(spec, tanks=tuple(tanks))
+
+
+def check_propulsion(sc: Scenario, spec) -> None:
+    """The scenario's propulsion commands must name the vehicle's engines and clusters, with
+    one level per thruster of a cluster."""
+    engines = {p.name: p for p in spec.propulsion if p.kind == "engine"}
+    clusters = {p.name: p for p in spec.propulsion if p.kind != "engine"}
+    for key, commands, known in (("throttle", sc.throttle, engines),
+                                 ("tvc_deg", sc.tvc, engines),
+                                 ("thrusters", sc.thrusters, clusters)):
+        for name, value in commands.items():
+            if name not in known:
+                raise InputError(str(sc.source), f"propulsion.{key}.{name}", repr(name),
+                                 f"{'an engine' if known is engines else 'a thruster cluster'}"
+                                 f" of {spec.name}: {', '.join(known) or 'none'}")
+            if key == "thrusters" and len(value) != len(known[name].units):
+                raise InputError(str(sc.source), f"propulsion.thrusters.{name}", repr(list(value)),
+                                 f"{len(known[name].units)} levels (one per thruster)")

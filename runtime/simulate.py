@@ -28,7 +28,7 @@ from runtime.model import Model, load_model
 from runtime.propellant import MCI
 from runtime.propulsion import Commands, Propulsion
 from runtime.results import Results
-from runtime.scenario import Scenario, apply_loads
+from runtime.scenario import Scenario, apply_loads, check_propulsion
 from runtime.slosh_laws import SloshLaws, mode_indices
 
 GAMMA_REFRESH = (1e-2, 1e-3)  # relative change of a_x, liquid mass that renews a correlation
@@ -74,6 +74,7 @@ class Simulation:
         self.sc = sc
         self.model = model or load_model(sc.vehicle, backend=sc.backend)
         self.spec = apply_loads(sc, spec or load_vehicle(sc.vehicle))
+        check_propulsion(sc, self.spec)
         m = self.model
         # The spec may differ from the one the model was built from in values only (a
         # dispersed campaign run): same layout, its own nominal parameters and initial state.

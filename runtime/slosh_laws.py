@@ -188,9 +188,11 @@ class SloshLaws:
         """New suppression flags (schedule, automatic, empty tanks); a tank released now
         restarts from neutral or from the restart values of the window that just ended."""
         x = x.copy()
+        eps = 1e-6 * self.step  # step times are sums of steps: 300 x 0.01 s = 2.99999...
         for tank, was in self.suppressed.items():
             on = tank in empty
-            on = on or any(_covers(w, tank) and w.start <= t < w.stop for w in self.windows)
+            on = on or any(_covers(w, tank) and w.start - eps <= t < w.stop - eps
+                           for w in self.windows)
             if self.auto is not None and (self.auto.tanks is None or tank in self.auto.tanks):
                 threshold = self.auto.above if was else self.auto.below
                 on = on or a_x.get(tank, 0.0) < threshold
@@ -198,7 +200,10 @@ class SloshLaws:
                 self.events.append((t, tank, "suppress"))
             elif was and not on:
                 self.events.append((t, tank, "release"))
-                ended = [w for w in self.windows if _covers(w, tank) and w.stop <= t]
+                # restart values belong to a window whose end is this release (not to an
+                # older window, when automatic suppression releases later)
+                ended = [w for w in self.windows
+                         if _covers(w, tank) and w.stop - eps <= t < w.stop + self.step - eps]
                 restart = max(ended, key=lambda w: w.stop).restart if ended else {}
                 for m in self.modes:
                     if m.tank == tank:

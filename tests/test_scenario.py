@@ -26,7 +26,8 @@ from runtime.simulate import run
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 VEHICLES = ROOT / "vehicles"
-SHIPPED = ["alina_like_coast", "one_tank_python_input", "one_tank_thrust", "three_tank_tumble"]
+SHIPPED = ["alina_descent", "alina_like_coast", "alina_terminal", "callisto_rtls",
+           "one_tank_python_input", "one_tank_thrust", "three_tank_tumble"]
 PYTHON = sys.executable
 
 # A valid scenario for one_tank (absolute vehicle path so it can live in tmp_path).
@@ -64,7 +65,9 @@ def cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_shipped_scenario_set():
-    assert sorted(p.stem for p in SCENARIOS.glob("*.yaml")) == SHIPPED
+    # campaign files (campaign_*.yaml) live beside the scenarios; tests/test_campaign.py
+    stems = [p.stem for p in SCENARIOS.glob("*.yaml") if not p.stem.startswith("campaign_")]
+    assert sorted(stems) == SHIPPED
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -74,7 +77,8 @@ def test_shipped_scenario_loads_and_matches_model(name, model_of):
     sc = load_scenario(path)
     assert sc.vehicle.is_file() and sc.vehicle.parent == VEHICLES
     assert sc.duration > 0 and sc.step > 0
-    assert sc.csv is not None and sc.csv.parent == ROOT / "results"
+    outputs = [p for p in (sc.csv, sc.npz) if p is not None]
+    assert outputs and all(p.parent == ROOT / "results" for p in outputs)
     model = model_of(model_name(sc), "casadi")
     check_against_model(sc, model)  # raises on tags/names the model does not have
     for t in (sc.t0, sc.t0 + 0.5 * sc.duration):
