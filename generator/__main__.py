@@ -1,4 +1,5 @@
-"""Command line: `python -m generator build vehicles/X.yaml [--out generated] [--force]` and
+"""Command line: `python -m generator build vehicles/X.yaml [--out generated] [--force]
+[--reference]` and
 `python -m generator fmu vehicles/X.yaml`."""
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--out", type=Path, default=None, help="output root (default: generated/)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.add_argument("--quiet", action="store_true")
+    b.add_argument("--reference", action="store_true",
+                   help="derive the whole vehicle with one KanesMethod (slow; the baseline)")
     sub.add_parser("fmu", help="export FMI 2.0 FMUs (see `python -m generator fmu --help`)")
     args = parser.parse_args(argv)
 
@@ -31,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     say = (lambda m: None) if args.quiet else (lambda m: print(m, flush=True))
     for path in args.vehicles:
         try:
-            build(path, out, force=args.force, progress=say)
+            build(path, out, force=args.force, progress=say, reference=args.reference)
         except VehicleError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2

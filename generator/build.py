@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import platform
+import re
 import shutil
 import tempfile
 import time
@@ -22,9 +23,11 @@ import jinja2
 import sympy
 
 from generator import __version__
-from generator.emit_c import build_context, render
+from generator.assemble import plan
+from generator.bodies import body_kernels
+from generator.emit_c import build_context, build_structured_context, render
 from generator.emit_casadi import build_functions, write_functions
-from generator.kane import derive
+from generator.kane import SymbolicModel, derive
 from generator.layout import build_layout, initial_state, nominal_parameters
 from generator.lower import lower
 from generator.vehicle import load_vehicle
@@ -63,14 +66,16 @@ def generator_sha256() -> str:
     return h.hexdigest()
 
 
-def input_sha256(vehicle_bytes: bytes) -> str:
+def input_sha256(vehicle_bytes: bytes, reference: bool = False) -> str:
     h = hashlib.sha256(vehicle_bytes)
     h.update(generator_sha256().encode())
+    if reference:
+        h.update(b"reference")
     h.update(json.dumps(tool_versions(), sort_keys=True).encode())
     return h.hexdigest()
 
 
-def is_up_to_date(vehicle_path: Path, out_dir: Path) -> bool:
+def is_up_to_date(vehicle_path: Path, out_dir: Path, reference: bool = False) -> bool:
     manifest = out_dir / MANIFEST
     if not manifest.is_file():
         return False
@@ -78,7 +83,7 @@ def is_up_to_date(vehicle_path: Path, out_dir: Path) -> bool:
         data = json.loads(manifest.read_text())
     except json.JSONDecodeError:
         return False
-    if data.get("input_sha256") != input_sha256(Path(vehicle_path).read_bytes()):
+    if data.get("input_sha256") != input_sha256(Path(vehicle_path).read_bytes(), reference):
         return False
     return all((out_dir / f).is_file() for f in data.get("files", []))
 
@@ -88,39 +93,52 @@ def build(
     out_root: str | Path = ROOT / "generated",
     force: bool = False,
     progress: Callable[[str], None] | None = None,
+    reference: bool = False,
 ) -> BuildResult:
+    """Generate the model of one vehicle. The default is the structured path (per-body kernels
+    derived once, generator/bodies.py, and the vehicle as tables); `reference=True` derives the
+    whole vehicle with one KanesMethod (generator/kane.py), as the tests' and the bench's
+    baseline. Both give the same files with the same interface."""
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     vehicle_path = Path(vehicle_path)
     spec = load_vehicle(vehicle_path)
     out_root = Path(out_root)
     out_dir = out_root / spec.name
-    if not force and is_up_to_date(vehicle_path, out_dir):
+    if not force and is_up_to_date(vehicle_path, out_dir, reference):
         say(f"{spec.name}: up to date ({out_dir})")
         return BuildResult(spec.name, out_dir, True, time.perf_counter() - t0)
 
     vehicle_bytes = vehicle_path.read_bytes()
-    say(f"{spec.name}: deriving ({len(spec.tanks)} tanks, {spec.n_modes} pendula)")
-    t = time.perf_counter()
-    model = derive(spec, progress=lambda m: say(f"  derive: {m}"))
-    t_derive = time.perf_counter() - t
-    say(f"  derived in {t_derive:.1f} s; common subexpressions")
-    t = time.perf_counter()
-    kernels = lower(model)
-    t_lower = time.perf_counter() - t
-    say(f"  lowered in {t_lower:.1f} s; emitting")
-
-    lay = build_layout(spec)
     meta = {
         "generator_version": __version__,
         "source": vehicle_path.name,
         "vehicle_sha256": hashlib.sha256(vehicle_bytes).hexdigest(),
     }
-    ctx = build_context(model, kernels, meta)
+    t = time.perf_counter()
+    if reference:
+        say(f"{spec.name}: KanesMethod ({len(spec.tanks)} tanks, {spec.n_modes} pendula)")
+        model = derive(spec, progress=lambda m: say(f"  derive: {m}"))
+        say(f"  derived in {time.perf_counter() - t:.1f} s; common subexpressions")
+        kernels = lower(model)
+        ctx = build_context(model, kernels, meta)
+        calls = {"xdot": {"blocks": 1}, "outputs": {"blocks": 1, "outputs": 1}}
+        source: SymbolicModel | dict = model
+    else:
+        say(f"{spec.name}: per-body kernels, {len(spec.tanks)} tanks, {spec.n_modes} pendula")
+        kernels = body_kernels()
+        source = plan(spec)
+        ctx = build_structured_context(source, spec, kernels, meta)
+        calls = _kernel_calls(len(spec.tanks), spec.n_modes)
+    say(f"  kernels ready in {time.perf_counter() - t:.1f} s; emitting")
+
+    lay = build_layout(spec)
     ctx["nominal_params"] = [repr(v) for v in nominal_parameters(spec)]
     ctx["initial_state"] = [repr(v) for v in initial_state(spec)]
     c_files = render(ctx)
-    funcs = build_functions(model, kernels)
+    funcs = build_functions(source, kernels)
+    ops = {k: {"sympy_ops": kern.op_count(), "assignments": len(kern.assignments)}
+           for k, kern in kernels.items()}
 
     out_root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{spec.name}.", dir=out_root))
@@ -132,7 +150,7 @@ def build(
         manifest = {
             "name": spec.name,
             "source": vehicle_path.name,
-            "input_sha256": input_sha256(vehicle_bytes),
+            "input_sha256": input_sha256(vehicle_bytes, reference),
             "vehicle_sha256": meta["vehicle_sha256"],
             "generator_version": __version__,
             "tools": tool_versions(),
@@ -148,12 +166,18 @@ def build(
             ],
             "nominal_params": nominal_parameters(spec),
             "initial_state": initial_state(spec),
-            "operations": {
-                k: {"sympy_ops": kern.op_count(), "assignments": len(kern.assignments)}
-                for k, kern in kernels.items()
+            "derivation": "reference" if reference else "structured",
+            "operations": ops,
+            # sympy operations of the kernels one call of the C function evaluates (the block
+            # solve and the table glue not included)
+            "c_kernel_ops_per_call": {
+                fn: sum(ops[k]["sympy_ops"] * n for k, n in uses.items())
+                for fn, uses in calls.items()
             },
             "casadi_nodes": {k: int(f.n_nodes()) for k, f in funcs.items()},
+            "casadi_instructions": {k: int(f.n_instructions()) for k, f in funcs.items()},
             "code_bytes": {fname: len(text.encode()) for fname, text in c_files.items()},
+            "c_function_bytes": c_function_sizes(c_files[f"{spec.name}_model.c"]),
         }
         (tmp / "summary.md").write_text(_summary(spec, lay, manifest))
         (tmp / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
@@ -164,6 +188,28 @@ def build(
     dt = time.perf_counter() - t0
     say(f"  wrote {out_dir} in {dt:.1f} s total")
     return BuildResult(spec.name, out_dir, False, dt)
+
+
+def _kernel_calls(n_tanks: int, n_modes: int) -> dict[str, dict[str, int]]:
+    """How often one call of the C xdot / outputs function evaluates each per-body kernel."""
+    xdot = {"hub": 1, "rigid": 1 + n_tanks, "pend_kin": n_modes, "pend_red": n_modes,
+            "pend_acc": n_modes}
+    out = {**xdot, "rigid_out": 1 + n_tanks, "pend_out": n_modes, "out_hub": 1,
+           "out_tank": n_tanks}
+    out["hub"], out["pend_kin"] = 2, 2 * n_modes
+    return {"xdot": xdot, "outputs": out}
+
+
+_C_FUNCTION = re.compile(r"^(?:static )?(?:void|int) (\w+)\(", re.M)
+
+
+def c_function_sizes(text: str) -> dict[str, int]:
+    """Bytes of every function definition in a generated C file (to its closing brace)."""
+    sizes = {}
+    for m in _C_FUNCTION.finditer(text):
+        end = text.index("\n}\n", m.start()) + 3
+        sizes[m.group(1)] = len(text[m.start():end].encode())
+    return sizes
 
 
 def _swap_in(tmp: Path, out_dir: Path) -> None:

@@ -12,9 +12,11 @@ import jinja2
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
+from generator.bodies import TRI
 from generator.kane import SymbolicModel
-from generator.layout import describe
+from generator.layout import build_layout, describe
 from generator.lower import Kernel
+from generator.spec import VehicleSpec
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates" / "c"
 
@@ -85,17 +87,10 @@ def _names(names, macro_prefix: str) -> list[dict]:
     return out
 
 
-def build_context(model: SymbolicModel, kernels: dict[str, Kernel], meta: dict) -> dict:
-    lay = model.layout
-    name = model.spec.name
+def _common(spec: VehicleSpec, meta: dict) -> dict:
+    lay = build_layout(spec)
+    name = spec.name
     up = name.upper()
-    sources: dict[sp.Symbol, tuple[str, int]] = {}
-    for array, syms in (("x", model.x), ("u", model.u), ("p", model.p)):
-        for i, s in enumerate(syms):
-            sources[s] = (array, i)
-    sources_o = dict(sources)
-    for i, s in enumerate(model.udot):
-        sources_o[s] = ("udot", i)
     n_m = lay.n_modes
     return {
         "name": name,
@@ -112,8 +107,44 @@ def build_context(model: SymbolicModel, kernels: dict[str, Kernel], meta: dict) 
         "inputs": _names(lay.inputs, f"{up}_U_"),
         "params": _names(lay.params, f"{up}_P_"),
         "outputs": _names(lay.outputs, f"{up}_Y_"),
+    }
+
+
+def build_context(model: SymbolicModel, kernels: dict[str, Kernel], meta: dict) -> dict:
+    """Context of the reference derivation: two vehicle-specific straight-line kernels."""
+    sources: dict[sp.Symbol, tuple[str, int]] = {}
+    for array, syms in (("x", model.x), ("u", model.u), ("p", model.p)):
+        for i, s in enumerate(syms):
+            sources[s] = (array, i)
+    sources_o = dict(sources)
+    for i, s in enumerate(model.udot):
+        sources_o[s] = ("udot", i)
+    return {
+        **_common(model.spec, meta),
+        "structured": False,
         "blocks": _kernel_context(kernels["blocks"], sources, model.consts),
         "outputs_kernel": _kernel_context(kernels["outputs"], sources_o, model.consts),
+    }
+
+
+def build_structured_context(pl: dict, spec: VehicleSpec, kernels: dict[str, Kernel],
+                             meta: dict) -> dict:
+    """Context of the structured path: the per-body kernels and the vehicle's tables."""
+    ks = []
+    for key, kern in kernels.items():
+        sources = {s: ("in", i) for i, s in enumerate(kern.inputs)}
+        ctx = _kernel_context(kern, sources, [])
+        ks.append({"name": key, "reads": ctx["reads"], "assigns": ctx["assigns"],
+                   "results": ctx["results"]})
+    tanks = [{"p": t["p"], "aligned": int(t["aligned"]), "r": [repr(v) for v in t["r"]],
+              "C": [repr(v) for v in t["C"]]} for t in pl["tanks"]]
+    return {
+        **_common(spec, meta),
+        "structured": True,
+        "kernels": ks,
+        "tanks": tanks,
+        "modes": [{"tank": m["tank"], "p": m["p"]} for m in pl["modes"]],
+        "tri": TRI,
     }
 
 

@@ -77,7 +77,13 @@ def eval_kernel(kernel: Kernel, env: dict) -> list:
     return [to_sx(e, env, cache) for e in kernel.results]
 
 
-def build_functions(model: SymbolicModel, kernels: dict[str, Kernel]) -> dict[str, ca.Function]:
+def build_functions(
+    model: SymbolicModel | dict, kernels: dict[str, Kernel]
+) -> dict[str, ca.Function]:
+    """The five CasADi functions, from the reference derivation (a SymbolicModel and its lowered
+    kernels) or from a structured plan (generator/assemble.py) and the per-body kernels."""
+    if isinstance(model, dict):
+        return build_structured(model, model["name"], kernels)
     name = model.spec.name
     lay = model.layout
     nx, nu, npar = len(lay.states), len(lay.inputs), len(lay.params)
@@ -116,6 +122,13 @@ def build_functions(model: SymbolicModel, kernels: dict[str, Kernel]) -> dict[st
         env_o[s] = v
     y = ca.vertcat(*eval_kernel(kernels["outputs"], env_o))
 
+    M = _dense(A, B, D, n_m)
+    f = ca.vertcat(*f_h, *[v for b in f_p for v in b])
+    return _functions(name, x, u, p, xdot, y, M, f)
+
+
+def _dense(A, B, D, n_m: int):
+    """The dense mass matrix from its arrowhead blocks (for the mass_matrix function)."""
     n_speed = 6 + 2 * n_m
     M = ca.SX.zeros(n_speed, n_speed)
     for i in range(6):
@@ -130,8 +143,11 @@ def build_functions(model: SymbolicModel, kernels: dict[str, Kernel]) -> dict[st
         for i in range(2):
             for k in range(2):
                 M[c + i, c + k] = D[m][i][k]
-    f = ca.vertcat(*f_h, *[v for b in f_p for v in b])
+    return M
 
+
+def _functions(name: str, x, u, p, xdot, y, M, f) -> dict[str, ca.Function]:
+    nx, nu, npar = x.numel(), u.numel(), p.numel()
     fx = ca.Function(f"{name}_xdot", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
     fy = ca.Function(f"{name}_outputs", [x, u, p], [y], ["x", "u", "p"], ["y"])
     fM = ca.Function(f"{name}_mass_matrix", [x, p], [M], ["x", "p"], ["M"])
@@ -160,3 +176,33 @@ def write_functions(funcs: dict[str, ca.Function], out_dir: Path, name: str) -> 
         fn.save(str(path))
         paths.append(path)
     return paths
+
+
+def kernel_function(kernel: Kernel) -> ca.Function:
+    """A per-body kernel (generator/bodies.py) as an SX function of its input vector."""
+    inp = ca.SX.sym(kernel.name, len(kernel.inputs))
+    env = {s: inp[i] for i, s in enumerate(kernel.inputs)}
+    return ca.Function(kernel.name, [inp], [ca.vertcat(*eval_kernel(kernel, env))])
+
+
+def build_structured(pl: dict, name: str, kernels: dict[str, Kernel]) -> dict[str, ca.Function]:
+    """The same five functions from the per-body kernels, assembled by generator/assemble.py."""
+    from generator import assemble
+
+    fns = {k: kernel_function(kern) for k, kern in kernels.items()}
+
+    def call(key: str, args: list) -> list:
+        out = fns[key](ca.vertcat(*[ca.SX(a) if isinstance(a, float) else a for a in args]))
+        return [out[i] for i in range(out.numel())]
+
+    nx, nu, npar, n_m = pl["nx"], pl["nu"], pl["np"], pl["n_modes"]
+    x, u, p = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", npar)
+    xs, us, ps = ([v[i] for i in range(v.numel())] for v in (x, u, p))
+    zero = ca.SX(0)
+    xd, udot = assemble.xdot(pl, xs, us, ps, call, ca.sqrt, zero)
+    y = assemble.outputs(pl, xs, us, ps, udot, call, zero)
+    b = assemble.blocks(pl, xs, [zero] * nu, ps, call, zero)  # M does not depend on u
+    M = _dense(b.A, b.B, b.D, n_m)
+    bf = assemble.blocks(pl, xs, us, ps, call, zero)
+    f = ca.vertcat(*bf.f_h, *[v for pair in bf.f_p for v in pair])
+    return _functions(name, x, u, p, ca.vertcat(*xd), ca.vertcat(*y), M, f)

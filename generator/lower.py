@@ -7,7 +7,7 @@ builds SX graphs from the very same lists, so the two backends evaluate identica
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import sympy as sp
 
@@ -20,6 +20,7 @@ class Kernel:
     assignments: list[Assignment]
     results: list[sp.Expr]
     uses_udot: bool = False
+    inputs: list[sp.Symbol] = field(default_factory=list)  # per-body kernels: in order
 
     def op_count(self) -> int:
         return int(sum(sp.count_ops(e) for _s, e in self.assignments)) + int(

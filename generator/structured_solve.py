@@ -32,13 +32,14 @@ def solve_arrowhead(
     Dinv_all = []
     for Bj, Dj, fj in zip(B, D, f_p, strict=True):
         det = Dj[0][0] * Dj[1][1] - Dj[0][1] * Dj[1][0]
-        Dinv = [[Dj[1][1] / det, -Dj[0][1] / det], [-Dj[1][0] / det, Dj[0][0] / det]]
+        idet = 1.0 / det
+        Dinv = [[Dj[1][1] * idet, -Dj[0][1] * idet], [-Dj[1][0] * idet, Dj[0][0] * idet]]
         Dinv_all.append(Dinv)
         # W = B_j D_j^-1 (6x2)
         W = [[Bj[i][0] * Dinv[0][k] + Bj[i][1] * Dinv[1][k] for k in range(2)] for i in range(6)]
         for i in range(6):
             r[i] = r[i] - (W[i][0] * fj[0] + W[i][1] * fj[1])
-            for c in range(6):
+            for c in range(i + 1):  # S is symmetric; the Cholesky reads the lower triangle
                 S[i][c] = S[i][c] - (W[i][0] * Bj[c][0] + W[i][1] * Bj[c][1])
     a = cholesky_solve(S, r, sqrt)
     b = []

@@ -223,416 +223,798 @@ const double callisto_like_initial_state[CALLISTO_LIKE_NX] = {
     0.0,
 };
 
-/*
- * Mass-matrix blocks, forcing and kinematics. blk layout: hub block A (36, row major),
- * hub-pendulum blocks B_j (12 each, 6x2 row major), pendulum blocks D_j (4 each),
- * hub forcing (6), pendulum forcing (2 each), kinematics r_dot_N (3) and q_dot (4).
- */
-static void blocks(const double *x, const double *u, const double *p, double *blk)
+/* Kernel hub (generator/bodies.py): the same code for every vehicle. */
+static void k_hub(const double *in, double *out)
 {
-    const double rT_H2O2_x = 8.6;
-    const double rT_H2O2_y = 0.0;
-    const double rT_H2O2_z = 0.0;
-    const double rT_LH2_x = 1.0;
-    const double rT_LH2_y = 0.0;
-    const double rT_LH2_z = 0.0;
-    const double rT_LOX_x = 6.6;
-    const double rT_LOX_y = 0.0;
-    const double rT_LOX_z = 0.0;
-    const double m_dry = p[0];
-    const double r_DS_S_x = p[1];
-    const double r_DS_S_y = p[2];
-    const double r_DS_S_z = p[3];
-    const double I_dry_xx = p[4];
-    const double I_dry_yy = p[5];
-    const double I_dry_zz = p[6];
-    const double I_dry_xy = p[7];
-    const double I_dry_xz = p[8];
-    const double I_dry_yz = p[9];
-    const double dr_DS_S_x = p[10];
-    const double dr_DS_S_y = p[11];
-    const double dr_DS_S_z = p[12];
-    const double ddr_DS_S_x = p[13];
-    const double ddr_DS_S_y = p[14];
-    const double ddr_DS_S_z = p[15];
-    const double m0_LH2 = p[16];
-    const double h0_LH2 = p[17];
-    const double I0_xx_LH2 = p[18];
-    const double I0_yy_LH2 = p[19];
-    const double I0_zz_LH2 = p[20];
-    const double dh0_LH2 = p[21];
-    const double ddh0_LH2 = p[22];
-    const double m_LH2_1 = p[23];
-    const double l_LH2_1 = p[24];
-    const double h_LH2_1 = p[25];
-    const double dl_LH2_1 = p[26];
-    const double ddl_LH2_1 = p[27];
-    const double dh_LH2_1 = p[28];
-    const double ddh_LH2_1 = p[29];
-    const double m0_LOX = p[30];
-    const double h0_LOX = p[31];
-    const double I0_xx_LOX = p[32];
-    const double I0_yy_LOX = p[33];
-    const double I0_zz_LOX = p[34];
-    const double dh0_LOX = p[35];
-    const double ddh0_LOX = p[36];
-    const double m_LOX_1 = p[37];
-    const double l_LOX_1 = p[38];
-    const double h_LOX_1 = p[39];
-    const double dl_LOX_1 = p[40];
-    const double ddl_LOX_1 = p[41];
-    const double dh_LOX_1 = p[42];
-    const double ddh_LOX_1 = p[43];
-    const double m0_H2O2 = p[44];
-    const double h0_H2O2 = p[45];
-    const double I0_xx_H2O2 = p[46];
-    const double I0_yy_H2O2 = p[47];
-    const double I0_zz_H2O2 = p[48];
-    const double dh0_H2O2 = p[49];
-    const double ddh0_H2O2 = p[50];
-    const double F_S_x = u[0];
-    const double F_S_y = u[1];
-    const double F_S_z = u[2];
-    const double T_S_x = u[3];
-    const double T_S_y = u[4];
-    const double T_S_z = u[5];
-    const double g_N_x = u[6];
-    const double g_N_y = u[7];
-    const double g_N_z = u[8];
-    const double tau_y_LH2_1 = u[9];
-    const double tau_z_LH2_1 = u[10];
-    const double tau_y_LOX_1 = u[11];
-    const double tau_z_LOX_1 = u[12];
-    const double q_SN_0 = x[3];
-    const double q_SN_1 = x[4];
-    const double q_SN_2 = x[5];
-    const double q_SN_3 = x[6];
-    const double v_SN_S_x = x[7];
-    const double v_SN_S_y = x[8];
-    const double v_SN_S_z = x[9];
-    const double omega_SN_S_x = x[10];
-    const double omega_SN_S_y = x[11];
-    const double omega_SN_S_z = x[12];
-    const double theta_y_LH2_1 = x[13];
-    const double theta_z_LH2_1 = x[14];
-    const double theta_y_LOX_1 = x[15];
-    const double theta_z_LOX_1 = x[16];
-    const double dtheta_y_LH2_1 = x[17];
-    const double dtheta_z_LH2_1 = x[18];
-    const double dtheta_y_LOX_1 = x[19];
-    const double dtheta_z_LOX_1 = x[20];
-    const double qn0 = q_SN_0/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-    const double qn1 = q_SN_1/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-    const double qn2 = q_SN_2/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-    const double qn3 = q_SN_3/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-    const double C_NS_00 = -2*(qn2*qn2) - 2*(qn3*qn3) + 1;
-    const double C_NS_01 = -2*qn0*qn3 + 2*qn1*qn2;
-    const double C_NS_02 = 2*qn0*qn2 + 2*qn1*qn3;
-    const double C_NS_10 = 2*qn0*qn3 + 2*qn1*qn2;
-    const double C_NS_11 = -2*(qn1*qn1) - 2*(qn3*qn3) + 1;
-    const double C_NS_12 = -2*qn0*qn1 + 2*qn2*qn3;
-    const double C_NS_20 = -2*qn0*qn2 + 2*qn1*qn3;
-    const double C_NS_21 = 2*qn0*qn1 + 2*qn2*qn3;
-    const double C_NS_22 = -2*(qn1*qn1) - 2*(qn2*qn2) + 1;
-    const double g_S_x = C_NS_00*g_N_x + C_NS_10*g_N_y + C_NS_20*g_N_z;
-    const double g_S_y = C_NS_01*g_N_x + C_NS_11*g_N_y + C_NS_21*g_N_z;
-    const double g_S_z = C_NS_02*g_N_x + C_NS_12*g_N_y + C_NS_22*g_N_z;
-    const double b_c0 = m0_H2O2 + m0_LH2 + m0_LOX + m_LH2_1 + m_LOX_1 + m_dry;
-    const double b_c1 = sin(theta_y_LH2_1);
-    const double b_c2 = cos(theta_z_LH2_1);
-    const double b_c3 = b_c2*l_LH2_1;
-    const double b_c4 = b_c1*b_c3;
-    const double b_c5 = b_c4 + rT_LH2_z;
-    const double b_c6 = b_c5*m_LH2_1;
-    const double b_c7 = sin(theta_y_LOX_1);
-    const double b_c8 = cos(theta_z_LOX_1);
-    const double b_c9 = b_c8*l_LOX_1;
-    const double b_c10 = b_c7*b_c9;
-    const double b_c11 = b_c10 + rT_LOX_z;
-    const double b_c12 = b_c11*m_LOX_1;
-    const double b_c13 = m0_H2O2*rT_H2O2_z;
-    const double b_c14 = m0_LH2*rT_LH2_z;
-    const double b_c15 = m0_LOX*rT_LOX_z;
-    const double b_c16 = m_dry*r_DS_S_z;
-    const double b_c17 = b_c13 + b_c14 + b_c15 + b_c16;
-    const double b_c18 = b_c12 + b_c17 + b_c6;
-    const double b_c19 = sin(theta_z_LH2_1);
-    const double b_c20 = b_c19*l_LH2_1;
-    const double b_c21 = b_c20 - rT_LH2_y;
-    const double b_c22 = -b_c21;
-    const double b_c23 = b_c22*m_LH2_1;
-    const double b_c24 = sin(theta_z_LOX_1);
-    const double b_c25 = b_c24*l_LOX_1;
-    const double b_c26 = b_c25 - rT_LOX_y;
-    const double b_c27 = -b_c26;
-    const double b_c28 = b_c27*m_LOX_1;
-    const double b_c29 = m0_H2O2*rT_H2O2_y;
-    const double b_c30 = m0_LH2*rT_LH2_y;
-    const double b_c31 = m0_LOX*rT_LOX_y;
-    const double b_c32 = m_dry*r_DS_S_y;
-    const double b_c33 = b_c29 + b_c30 + b_c31 + b_c32;
-    const double b_c34 = b_c23 + b_c28 + b_c33;
-    const double b_c35 = m_dry*r_DS_S_x;
-    const double b_c36 = h0_H2O2 + rT_H2O2_x;
-    const double b_c37 = b_c36*m0_H2O2;
-    const double b_c38 = h0_LH2 + rT_LH2_x;
-    const double b_c39 = b_c38*m0_LH2;
-    const double b_c40 = h0_LOX + rT_LOX_x;
-    const double b_c41 = b_c40*m0_LOX;
-    const double b_c42 = cos(theta_y_LH2_1);
-    const double b_c43 = b_c3*b_c42;
-    const double b_c44 = -b_c43 + h_LH2_1 + rT_LH2_x;
-    const double b_c45 = b_c44*m_LH2_1;
-    const double b_c46 = cos(theta_y_LOX_1);
-    const double b_c47 = b_c46*b_c9;
-    const double b_c48 = -b_c47 + h_LOX_1 + rT_LOX_x;
-    const double b_c49 = b_c48*m_LOX_1;
-    const double b_c50 = b_c35 + b_c37 + b_c39 + b_c41 + b_c45 + b_c49;
-    const double b_c51 = -b_c5;
-    const double b_c52 = -b_c11;
-    const double b_c53 = (rT_H2O2_y*rT_H2O2_y);
-    const double b_c54 = (rT_H2O2_z*rT_H2O2_z);
-    const double b_c55 = (rT_LH2_y*rT_LH2_y);
-    const double b_c56 = (rT_LH2_z*rT_LH2_z);
-    const double b_c57 = (rT_LOX_y*rT_LOX_y);
-    const double b_c58 = (rT_LOX_z*rT_LOX_z);
-    const double b_c59 = (r_DS_S_y*r_DS_S_y);
-    const double b_c60 = (r_DS_S_z*r_DS_S_z);
-    const double b_c61 = b_c32*r_DS_S_x;
-    const double b_c62 = -I_dry_xz + b_c13*b_c36 + b_c14*b_c38 + b_c15*b_c40 + b_c16*r_DS_S_x;
-    const double b_c63 = -b_c36;
-    const double b_c64 = -b_c38;
-    const double b_c65 = -b_c40;
-    const double b_c66 = -b_c44;
-    const double b_c67 = -b_c48;
-    const double b_c68 = (r_DS_S_x*r_DS_S_x);
-    const double b_c69 = -I_dry_yz + b_c13*rT_H2O2_y + b_c14*rT_LH2_y + b_c15*rT_LOX_y + b_c16*r_DS_S_y;
-    const double b_c70 = b_c20*m_LH2_1;
-    const double b_c71 = b_c1*b_c20;
-    const double b_c72 = b_c20*b_c42;
-    const double b_c73 = b_c25*m_LOX_1;
-    const double b_c74 = b_c25*b_c7;
-    const double b_c75 = b_c25*b_c46;
-    const double b_c76 = (b_c1*b_c1);
-    const double b_c77 = (l_LH2_1*l_LH2_1);
-    const double b_c78 = (b_c2*b_c2)*b_c77;
-    const double b_c79 = (b_c42*b_c42);
-    const double b_c80 = (b_c19*b_c19)*b_c77;
-    const double b_c81 = (b_c7*b_c7);
-    const double b_c82 = (l_LOX_1*l_LOX_1);
-    const double b_c83 = (b_c8*b_c8)*b_c82;
-    const double b_c84 = (b_c46*b_c46);
-    const double b_c85 = (b_c24*b_c24)*b_c82;
-    const double b_c86 = g_S_x*m_LH2_1;
-    const double b_c87 = g_S_x*m_LOX_1;
-    const double b_c88 = -b_c36*omega_SN_S_y + omega_SN_S_x*rT_H2O2_y + v_SN_S_z;
-    const double b_c89 = b_c36*omega_SN_S_z - omega_SN_S_x*rT_H2O2_z + v_SN_S_y;
-    const double b_c90 = b_c88*omega_SN_S_y - b_c89*omega_SN_S_z + ddh0_H2O2;
-    const double b_c91 = -b_c38*omega_SN_S_y + omega_SN_S_x*rT_LH2_y + v_SN_S_z;
-    const double b_c92 = b_c38*omega_SN_S_z - omega_SN_S_x*rT_LH2_z + v_SN_S_y;
-    const double b_c93 = b_c91*omega_SN_S_y - b_c92*omega_SN_S_z + ddh0_LH2;
-    const double b_c94 = -b_c40*omega_SN_S_y + omega_SN_S_x*rT_LOX_y + v_SN_S_z;
-    const double b_c95 = b_c40*omega_SN_S_z - omega_SN_S_x*rT_LOX_z + v_SN_S_y;
-    const double b_c96 = b_c94*omega_SN_S_y - b_c95*omega_SN_S_z + ddh0_LOX;
-    const double b_c97 = dr_DS_S_z + omega_SN_S_x*r_DS_S_y - omega_SN_S_y*r_DS_S_x + v_SN_S_z;
-    const double b_c98 = dr_DS_S_y - omega_SN_S_x*r_DS_S_z + omega_SN_S_z*r_DS_S_x + v_SN_S_y;
-    const double b_c99 = b_c97*omega_SN_S_y - b_c98*omega_SN_S_z + ddr_DS_S_x - dr_DS_S_y*omega_SN_S_z + dr_DS_S_z*omega_SN_S_y;
-    const double b_c100 = b_c2*dl_LH2_1;
-    const double b_c101 = b_c1*b_c100;
-    const double b_c102 = 2*dtheta_y_LH2_1;
-    const double b_c103 = b_c19*dl_LH2_1;
-    const double b_c104 = 2*dtheta_z_LH2_1;
-    const double b_c105 = b_c103*b_c104;
-    const double b_c106 = (dtheta_y_LH2_1*dtheta_y_LH2_1);
-    const double b_c107 = (dtheta_z_LH2_1*dtheta_z_LH2_1);
-    const double b_c108 = b_c71*dtheta_z_LH2_1;
-    const double b_c109 = b_c103 + b_c3*dtheta_z_LH2_1;
-    const double b_c110 = -b_c109;
-    const double b_c111 = b_c101 - b_c108 + b_c43*dtheta_y_LH2_1;
-    const double b_c112 = -v_SN_S_y;
-    const double b_c113 = -b_c109 - b_c112 + b_c44*omega_SN_S_z - b_c5*omega_SN_S_x;
-    const double b_c114 = b_c111 + b_c22*omega_SN_S_x - b_c44*omega_SN_S_y + v_SN_S_z;
-    const double b_c115 = b_c101*b_c102 - b_c102*b_c108 + b_c105*b_c42 + b_c106*b_c43 + b_c107*b_c43 - b_c110*omega_SN_S_z + b_c111*omega_SN_S_y - b_c113*omega_SN_S_z + b_c114*omega_SN_S_y - b_c2*b_c42*ddl_LH2_1 + ddh_LH2_1;
-    const double b_c116 = b_c115*m_LH2_1;
-    const double b_c117 = b_c8*dl_LOX_1;
-    const double b_c118 = b_c117*b_c7;
-    const double b_c119 = 2*dtheta_y_LOX_1;
-    const double b_c120 = b_c24*dl_LOX_1;
-    const double b_c121 = 2*dtheta_z_LOX_1;
-    const double b_c122 = b_c120*b_c121;
-    const double b_c123 = (dtheta_y_LOX_1*dtheta_y_LOX_1);
-    const double b_c124 = (dtheta_z_LOX_1*dtheta_z_LOX_1);
-    const double b_c125 = b_c74*dtheta_z_LOX_1;
-    const double b_c126 = b_c120 + b_c9*dtheta_z_LOX_1;
-    const double b_c127 = -b_c126;
-    const double b_c128 = b_c118 - b_c125 + b_c47*dtheta_y_LOX_1;
-    const double b_c129 = -b_c11*omega_SN_S_x - b_c112 - b_c126 + b_c48*omega_SN_S_z;
-    const double b_c130 = b_c128 + b_c27*omega_SN_S_x - b_c48*omega_SN_S_y + v_SN_S_z;
-    const double b_c131 = b_c118*b_c119 - b_c119*b_c125 + b_c122*b_c46 + b_c123*b_c47 + b_c124*b_c47 - b_c127*omega_SN_S_z + b_c128*omega_SN_S_y - b_c129*omega_SN_S_z + b_c130*omega_SN_S_y - b_c46*b_c8*ddl_LOX_1 + ddh_LOX_1;
-    const double b_c132 = b_c131*m_LOX_1;
-    const double b_c133 = g_S_y*m_LH2_1;
-    const double b_c134 = g_S_y*m_LOX_1;
-    const double b_c135 = dh0_H2O2 + omega_SN_S_y*rT_H2O2_z - omega_SN_S_z*rT_H2O2_y + v_SN_S_x;
-    const double b_c136 = b_c135*omega_SN_S_z - b_c88*omega_SN_S_x + dh0_H2O2*omega_SN_S_z;
-    const double b_c137 = dh0_LH2 + omega_SN_S_y*rT_LH2_z - omega_SN_S_z*rT_LH2_y + v_SN_S_x;
-    const double b_c138 = b_c137*omega_SN_S_z - b_c91*omega_SN_S_x + dh0_LH2*omega_SN_S_z;
-    const double b_c139 = dh0_LOX + omega_SN_S_y*rT_LOX_z - omega_SN_S_z*rT_LOX_y + v_SN_S_x;
-    const double b_c140 = b_c139*omega_SN_S_z - b_c94*omega_SN_S_x + dh0_LOX*omega_SN_S_z;
-    const double b_c141 = dr_DS_S_x + omega_SN_S_y*r_DS_S_z - omega_SN_S_z*r_DS_S_y + v_SN_S_x;
-    const double b_c142 = b_c141*omega_SN_S_z - b_c97*omega_SN_S_x + ddr_DS_S_y + dr_DS_S_x*omega_SN_S_z - dr_DS_S_z*omega_SN_S_x;
-    const double b_c143 = b_c72*dtheta_z_LH2_1;
-    const double b_c144 = -b_c100*b_c42 + b_c143 + b_c4*dtheta_y_LH2_1 + dh_LH2_1;
-    const double b_c145 = b_c144 - b_c22*omega_SN_S_z + b_c5*omega_SN_S_y + v_SN_S_x;
-    const double b_c146 = -b_c100*b_c104 + b_c107*b_c19*l_LH2_1 - b_c111*omega_SN_S_x - b_c114*omega_SN_S_x + b_c144*omega_SN_S_z + b_c145*omega_SN_S_z - b_c19*ddl_LH2_1;
-    const double b_c147 = b_c146*m_LH2_1;
-    const double b_c148 = b_c75*dtheta_z_LOX_1;
-    const double b_c149 = b_c10*dtheta_y_LOX_1 - b_c117*b_c46 + b_c148 + dh_LOX_1;
-    const double b_c150 = b_c11*omega_SN_S_y + b_c149 - b_c27*omega_SN_S_z + v_SN_S_x;
-    const double b_c151 = -b_c117*b_c121 + b_c124*b_c24*l_LOX_1 - b_c128*omega_SN_S_x - b_c130*omega_SN_S_x + b_c149*omega_SN_S_z + b_c150*omega_SN_S_z - b_c24*ddl_LOX_1;
-    const double b_c152 = b_c151*m_LOX_1;
-    const double b_c153 = g_S_z*m_LH2_1;
-    const double b_c154 = g_S_z*m_LOX_1;
-    const double b_c155 = -b_c135*omega_SN_S_y + b_c89*omega_SN_S_x - dh0_H2O2*omega_SN_S_y;
-    const double b_c156 = -b_c137*omega_SN_S_y + b_c92*omega_SN_S_x - dh0_LH2*omega_SN_S_y;
-    const double b_c157 = -b_c139*omega_SN_S_y + b_c95*omega_SN_S_x - dh0_LOX*omega_SN_S_y;
-    const double b_c158 = -b_c141*omega_SN_S_y + b_c98*omega_SN_S_x + ddr_DS_S_z - dr_DS_S_x*omega_SN_S_y + dr_DS_S_y*omega_SN_S_x;
-    const double b_c159 = -b_c1*b_c105 + b_c1*b_c2*ddl_LH2_1 - b_c102*b_c143 - b_c106*b_c4 - b_c107*b_c4 + b_c110*omega_SN_S_x + b_c113*omega_SN_S_x - b_c144*omega_SN_S_y - b_c145*omega_SN_S_y + 2*b_c2*b_c42*dl_LH2_1*dtheta_y_LH2_1;
-    const double b_c160 = b_c159*m_LH2_1;
-    const double b_c161 = -b_c10*b_c123 - b_c10*b_c124 - b_c119*b_c148 - b_c122*b_c7 + b_c127*omega_SN_S_x + b_c129*omega_SN_S_x - b_c149*omega_SN_S_y - b_c150*omega_SN_S_y + 2*b_c46*b_c8*dl_LOX_1*dtheta_y_LOX_1 + b_c7*b_c8*ddl_LOX_1;
-    const double b_c162 = b_c161*m_LOX_1;
-    const double b_c163 = omega_SN_S_y*omega_SN_S_z;
-    const double b_c164 = I_dry_xy*omega_SN_S_x + I_dry_yy*omega_SN_S_y + I_dry_yz*omega_SN_S_z;
-    const double b_c165 = I_dry_xz*omega_SN_S_x + I_dry_yz*omega_SN_S_y + I_dry_zz*omega_SN_S_z;
-    const double b_c166 = omega_SN_S_x*omega_SN_S_z;
-    const double b_c167 = I_dry_xx*omega_SN_S_x + I_dry_xy*omega_SN_S_y + I_dry_xz*omega_SN_S_z;
-    const double b_c168 = omega_SN_S_x*omega_SN_S_y;
-    const double b_c169 = (1.0/2.0)*omega_SN_S_x;
-    const double b_c170 = (1.0/2.0)*q_SN_2;
-    const double b_c171 = (1.0/2.0)*q_SN_3;
-    const double b_c172 = (1.0/2.0)*omega_SN_S_y;
-    const double b_c173 = (1.0/2.0)*omega_SN_S_z;
+    const double q0 = in[0];
+    const double q1 = in[1];
+    const double q2 = in[2];
+    const double q3 = in[3];
+    const double vx = in[4];
+    const double vy = in[5];
+    const double vz = in[6];
+    const double wx = in[7];
+    const double wy = in[8];
+    const double wz = in[9];
+    const double gNx = in[10];
+    const double gNy = in[11];
+    const double gNz = in[12];
+    const double hk_c0 = (q1*q1);
+    const double hk_c1 = (q2*q2);
+    const double hk_c2 = (q3*q3);
+    const double hk_c3 = (1.0/((hk_c0 + hk_c1 + hk_c2 + (q0*q0))));
+    const double hk_c4 = 2*hk_c3;
+    const double hk_c5 = hk_c4*q0;
+    const double hk_c6 = hk_c5*q3;
+    const double hk_c7 = 2*hk_c3*q1*q2 - hk_c6;
+    const double hk_c8 = hk_c5*q2;
+    const double hk_c9 = hk_c4*q1;
+    const double hk_c10 = hk_c8 + hk_c9*q3;
+    const double hk_c11 = hk_c1*hk_c4;
+    const double hk_c12 = hk_c2*hk_c4 - 1;
+    const double hk_c13 = -hk_c11 - hk_c12;
+    const double hk_c14 = hk_c6 + hk_c9*q2;
+    const double hk_c15 = hk_c5*q1;
+    const double hk_c16 = -hk_c15 + 2*hk_c3*q2*q3;
+    const double hk_c17 = hk_c0*hk_c4;
+    const double hk_c18 = -hk_c12 - hk_c17;
+    const double hk_c19 = 2*hk_c3*q1*q3 - hk_c8;
+    const double hk_c20 = hk_c15 + hk_c4*q2*q3;
+    const double hk_c21 = -hk_c11 - hk_c17 + 1;
+    const double hk_c22 = (1.0/2.0)*wx;
+    const double hk_c23 = (1.0/2.0)*q2;
+    const double hk_c24 = (1.0/2.0)*q3;
+    const double hk_c25 = (1.0/2.0)*q0;
+    const double hk_c26 = (1.0/2.0)*q1;
+    out[0] = hk_c10*vz + hk_c13*vx + hk_c7*vy;
+    out[1] = hk_c14*vx + hk_c16*vz + hk_c18*vy;
+    out[2] = hk_c19*vx + hk_c20*vy + hk_c21*vz;
+    out[3] = -hk_c22*q1 - hk_c23*wy - hk_c24*wz;
+    out[4] = hk_c22*q0 + hk_c23*wz - hk_c24*wy;
+    out[5] = hk_c22*q3 + hk_c25*wy - hk_c26*wz;
+    out[6] = -hk_c22*q2 + hk_c25*wz + hk_c26*wy;
+    out[7] = gNx*hk_c13 + gNy*hk_c14 + gNz*hk_c19;
+    out[8] = gNx*hk_c7 + gNy*hk_c18 + gNz*hk_c20;
+    out[9] = gNx*hk_c10 + gNy*hk_c16 + gNz*hk_c21;
+    out[10] = hk_c13;
+    out[11] = hk_c7;
+    out[12] = hk_c10;
+    out[13] = hk_c14;
+    out[14] = hk_c18;
+    out[15] = hk_c16;
+    out[16] = hk_c19;
+    out[17] = hk_c20;
+    out[18] = hk_c21;
+}
 
-    blk[0] = b_c0;
-    blk[1] = 0;
-    blk[2] = 0;
-    blk[3] = 0;
-    blk[4] = b_c18;
-    blk[5] = -b_c34;
-    blk[6] = 0;
-    blk[7] = b_c0;
-    blk[8] = 0;
-    blk[9] = -b_c18;
-    blk[10] = 0;
-    blk[11] = b_c50;
-    blk[12] = 0;
-    blk[13] = 0;
-    blk[14] = b_c0;
-    blk[15] = b_c34;
-    blk[16] = -b_c50;
-    blk[17] = 0;
-    blk[18] = 0;
-    blk[19] = -b_c17 + b_c51*m_LH2_1 + b_c52*m_LOX_1;
-    blk[20] = b_c34;
-    blk[21] = I0_xx_H2O2 + I0_xx_LH2 + I0_xx_LOX + I_dry_xx + m0_H2O2*(b_c53 + b_c54) + m0_LH2*(b_c55 + b_c56) + m0_LOX*(b_c57 + b_c58) + m_LH2_1*((b_c22*b_c22) - b_c5*b_c51) + m_LOX_1*(-b_c11*b_c52 + (b_c27*b_c27)) + m_dry*(b_c59 + b_c60);
-    blk[22] = I_dry_xy - b_c23*b_c44 - b_c28*b_c48 - b_c29*b_c36 - b_c30*b_c38 - b_c31*b_c40 - b_c61;
-    blk[23] = b_c44*b_c51*m_LH2_1 + b_c48*b_c52*m_LOX_1 - b_c62;
-    blk[24] = b_c18;
-    blk[25] = 0;
-    blk[26] = -b_c35 + b_c63*m0_H2O2 + b_c64*m0_LH2 + b_c65*m0_LOX + b_c66*m_LH2_1 + b_c67*m_LOX_1;
-    blk[27] = I_dry_xy + b_c23*b_c66 + b_c28*b_c67 + b_c29*b_c63 + b_c30*b_c64 + b_c31*b_c65 - b_c61;
-    blk[28] = I0_yy_H2O2 + I0_yy_LH2 + I0_yy_LOX + I_dry_yy + m0_H2O2*(-b_c36*b_c63 + b_c54) + m0_LH2*(-b_c38*b_c64 + b_c56) + m0_LOX*(-b_c40*b_c65 + b_c58) + m_LH2_1*(-b_c44*b_c66 + (b_c5*b_c5)) + m_LOX_1*((b_c11*b_c11) - b_c48*b_c67) + m_dry*(b_c60 + b_c68);
-    blk[29] = -b_c12*b_c27 - b_c22*b_c6 - b_c69;
-    blk[30] = b_c21*m_LH2_1 + b_c26*m_LOX_1 - b_c33;
-    blk[31] = b_c50;
-    blk[32] = 0;
-    blk[33] = -b_c12*b_c48 - b_c44*b_c6 - b_c62;
-    blk[34] = b_c11*b_c26*m_LOX_1 + b_c21*b_c5*m_LH2_1 - b_c69;
-    blk[35] = I0_zz_H2O2 + I0_zz_LH2 + I0_zz_LOX + I_dry_zz + m0_H2O2*((b_c36*b_c36) + b_c53) + m0_LH2*((b_c38*b_c38) + b_c55) + m0_LOX*((b_c40*b_c40) + b_c57) + m_LH2_1*(-b_c21*b_c22 + (b_c44*b_c44)) + m_LOX_1*(-b_c26*b_c27 + (b_c48*b_c48)) + m_dry*(b_c59 + b_c68);
-    blk[36] = b_c4*m_LH2_1;
-    blk[37] = b_c42*b_c70;
-    blk[38] = 0;
-    blk[39] = -b_c3*m_LH2_1;
-    blk[40] = b_c43*m_LH2_1;
-    blk[41] = -b_c1*b_c70;
-    blk[42] = b_c23*b_c43;
-    blk[43] = m_LH2_1*(-b_c22*b_c71 - b_c3*b_c51);
-    blk[44] = m_LH2_1*(b_c4*b_c5 + b_c43*b_c66);
-    blk[45] = m_LH2_1*(b_c5*b_c72 - b_c66*b_c71);
-    blk[46] = b_c21*b_c4*m_LH2_1;
-    blk[47] = m_LH2_1*(b_c21*b_c72 - b_c3*b_c44);
-    blk[48] = b_c10*m_LOX_1;
-    blk[49] = b_c46*b_c73;
-    blk[50] = 0;
-    blk[51] = -b_c9*m_LOX_1;
-    blk[52] = b_c47*m_LOX_1;
-    blk[53] = -b_c7*b_c73;
-    blk[54] = b_c28*b_c47;
-    blk[55] = m_LOX_1*(-b_c27*b_c74 - b_c52*b_c9);
-    blk[56] = m_LOX_1*(b_c10*b_c11 + b_c47*b_c67);
-    blk[57] = m_LOX_1*(b_c11*b_c75 - b_c67*b_c74);
-    blk[58] = b_c10*b_c26*m_LOX_1;
-    blk[59] = m_LOX_1*(b_c26*b_c75 - b_c48*b_c9);
-    blk[60] = m_LH2_1*(b_c76*b_c78 + b_c78*b_c79);
-    blk[61] = 0;
-    blk[62] = 0;
-    blk[63] = m_LH2_1*(b_c76*b_c80 + b_c78 + b_c79*b_c80);
-    blk[64] = m_LOX_1*(b_c81*b_c83 + b_c83*b_c84);
-    blk[65] = 0;
-    blk[66] = 0;
-    blk[67] = m_LOX_1*(b_c81*b_c85 + b_c83 + b_c84*b_c85);
-    blk[68] = F_S_x - b_c116 - b_c132 + b_c86 + b_c87 - b_c90*m0_H2O2 - b_c93*m0_LH2 - b_c96*m0_LOX - b_c99*m_dry + g_S_x*m0_H2O2 + g_S_x*m0_LH2 + g_S_x*m0_LOX + g_S_x*m_dry;
-    blk[69] = F_S_y + b_c133 + b_c134 - b_c136*m0_H2O2 - b_c138*m0_LH2 - b_c140*m0_LOX - b_c142*m_dry - b_c147 - b_c152 + g_S_y*m0_H2O2 + g_S_y*m0_LH2 + g_S_y*m0_LOX + g_S_y*m_dry;
-    blk[70] = F_S_z + b_c153 + b_c154 - b_c155*m0_H2O2 - b_c156*m0_LH2 - b_c157*m0_LOX - b_c158*m_dry - b_c160 - b_c162 + g_S_z*m0_H2O2 + g_S_z*m0_LH2 + g_S_z*m0_LOX + g_S_z*m_dry;
-    blk[71] = I0_yy_H2O2*b_c163 + I0_yy_LH2*b_c163 + I0_yy_LOX*b_c163 - I0_zz_H2O2*b_c163 - I0_zz_LH2*b_c163 - I0_zz_LOX*b_c163 + T_S_x + b_c12*b_c151 - b_c12*g_S_y + b_c13*b_c136 - b_c13*g_S_y + b_c138*b_c14 - b_c14*g_S_y + b_c140*b_c15 + b_c142*b_c16 + b_c146*b_c6 - b_c15*g_S_y - b_c155*b_c29 - b_c156*b_c30 - b_c157*b_c31 - b_c158*b_c32 - b_c159*b_c23 - b_c16*g_S_y - b_c161*b_c28 + b_c164*omega_SN_S_z - b_c165*omega_SN_S_y + b_c23*g_S_z + b_c28*g_S_z + b_c29*g_S_z + b_c30*g_S_z + b_c31*g_S_z + b_c32*g_S_z - b_c6*g_S_y;
-    blk[72] = -I0_xx_H2O2*b_c166 - I0_xx_LH2*b_c166 - I0_xx_LOX*b_c166 + I0_zz_H2O2*b_c166 + I0_zz_LH2*b_c166 + I0_zz_LOX*b_c166 + T_S_y - b_c115*b_c6 - b_c12*b_c131 + b_c12*g_S_x - b_c13*b_c90 + b_c13*g_S_x - b_c14*b_c93 + b_c14*g_S_x - b_c15*b_c96 + b_c15*g_S_x + b_c155*b_c37 + b_c156*b_c39 + b_c157*b_c41 + b_c158*b_c35 + b_c159*b_c45 - b_c16*b_c99 + b_c16*g_S_x + b_c161*b_c49 + b_c165*omega_SN_S_x - b_c167*omega_SN_S_z - b_c35*g_S_z - b_c37*g_S_z - b_c39*g_S_z - b_c41*g_S_z - b_c45*g_S_z - b_c49*g_S_z + b_c6*g_S_x;
-    blk[73] = I0_xx_H2O2*b_c168 + I0_xx_LH2*b_c168 + I0_xx_LOX*b_c168 - I0_yy_H2O2*b_c168 - I0_yy_LH2*b_c168 - I0_yy_LOX*b_c168 + T_S_z + b_c115*b_c23 + b_c131*b_c28 - b_c136*b_c37 - b_c138*b_c39 - b_c140*b_c41 - b_c142*b_c35 - b_c146*b_c45 - b_c151*b_c49 - b_c164*omega_SN_S_x + b_c167*omega_SN_S_y - b_c23*g_S_x - b_c28*g_S_x + b_c29*b_c90 - b_c29*g_S_x + b_c30*b_c93 - b_c30*g_S_x + b_c31*b_c96 - b_c31*g_S_x + b_c32*b_c99 - b_c32*g_S_x + b_c35*g_S_y + b_c37*g_S_y + b_c39*g_S_y + b_c41*g_S_y + b_c45*g_S_y + b_c49*g_S_y;
-    blk[74] = -b_c116*b_c4 + b_c153*b_c43 - b_c160*b_c43 + b_c4*b_c86 + tau_y_LH2_1;
-    blk[75] = -b_c116*b_c72 - b_c133*b_c3 + b_c147*b_c3 - b_c153*b_c71 + b_c160*b_c71 + b_c72*b_c86 + tau_z_LH2_1;
-    blk[76] = -b_c10*b_c132 + b_c10*b_c87 + b_c154*b_c47 - b_c162*b_c47 + tau_y_LOX_1;
-    blk[77] = -b_c132*b_c75 - b_c134*b_c9 + b_c152*b_c9 - b_c154*b_c74 + b_c162*b_c74 + b_c75*b_c87 + tau_z_LOX_1;
-    blk[78] = C_NS_00*v_SN_S_x + C_NS_01*v_SN_S_y + C_NS_02*v_SN_S_z;
-    blk[79] = C_NS_10*v_SN_S_x + C_NS_11*v_SN_S_y + C_NS_12*v_SN_S_z;
-    blk[80] = C_NS_20*v_SN_S_x + C_NS_21*v_SN_S_y + C_NS_22*v_SN_S_z;
-    blk[81] = -b_c169*q_SN_1 - b_c170*omega_SN_S_y - b_c171*omega_SN_S_z;
-    blk[82] = b_c169*q_SN_0 + b_c170*omega_SN_S_z - b_c171*omega_SN_S_y;
-    blk[83] = b_c169*q_SN_3 + b_c172*q_SN_0 - b_c173*q_SN_1;
-    blk[84] = -b_c169*q_SN_2 + b_c172*q_SN_1 + b_c173*q_SN_0;
+/* Kernel pend_kin (generator/bodies.py): the same code for every vehicle. */
+static void k_pend_kin(const double *in, double *out)
+{
+    const double th_y = in[0];
+    const double th_z = in[1];
+    const double dth_y = in[2];
+    const double dth_z = in[3];
+    const double l = in[4];
+    const double h = in[5];
+    const double dl = in[6];
+    const double ddl = in[7];
+    const double dh = in[8];
+    const double ddh = in[9];
+    const double pk_c0 = cos(th_y);
+    const double pk_c1 = cos(th_z);
+    const double pk_c2 = l*pk_c1;
+    const double pk_c3 = pk_c0*pk_c2;
+    const double pk_c4 = sin(th_z);
+    const double pk_c5 = l*pk_c4;
+    const double pk_c6 = sin(th_y);
+    const double pk_c7 = pk_c2*pk_c6;
+    const double pk_c8 = pk_c0*pk_c5;
+    const double pk_c9 = pk_c5*pk_c6;
+    const double pk_c10 = dl*pk_c1;
+    const double pk_c11 = dth_z*pk_c8;
+    const double pk_c12 = dl*pk_c4;
+    const double pk_c13 = pk_c10*pk_c6;
+    const double pk_c14 = dth_z*pk_c9;
+    const double pk_c15 = 2*dth_y;
+    const double pk_c16 = 2*dth_z;
+    const double pk_c17 = pk_c12*pk_c16;
+    const double pk_c18 = (dth_y*dth_y);
+    const double pk_c19 = (dth_z*dth_z);
+    out[0] = h - pk_c3;
+    out[1] = -pk_c5;
+    out[2] = pk_c7;
+    out[3] = pk_c7;
+    out[4] = 0;
+    out[5] = pk_c3;
+    out[6] = pk_c8;
+    out[7] = -pk_c2;
+    out[8] = -pk_c9;
+    out[9] = dh + dth_y*pk_c7 - pk_c0*pk_c10 + pk_c11;
+    out[10] = -dth_z*pk_c2 - pk_c12;
+    out[11] = dth_y*pk_c3 + pk_c13 - pk_c14;
+    out[12] = ddh - ddl*pk_c0*pk_c1 + pk_c0*pk_c17 + pk_c13*pk_c15 - pk_c14*pk_c15 + pk_c18*pk_c3 + pk_c19*pk_c3;
+    out[13] = -ddl*pk_c4 + l*pk_c19*pk_c4 - pk_c10*pk_c16;
+    out[14] = ddl*pk_c1*pk_c6 + 2*dl*dth_y*pk_c0*pk_c1 - pk_c11*pk_c15 - pk_c17*pk_c6 - pk_c18*pk_c7 - pk_c19*pk_c7;
+}
+
+/* Kernel pend (generator/bodies.py): the same code for every vehicle. */
+static void k_pend(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double gx = in[6];
+    const double gy = in[7];
+    const double gz = in[8];
+    const double m = in[9];
+    const double tau_y = in[10];
+    const double tau_z = in[11];
+    const double rx = in[12];
+    const double ry = in[13];
+    const double rz = in[14];
+    const double e1x = in[15];
+    const double e1y = in[16];
+    const double e1z = in[17];
+    const double e2x = in[18];
+    const double e2y = in[19];
+    const double e2z = in[20];
+    const double rdx = in[21];
+    const double rdy = in[22];
+    const double rdz = in[23];
+    const double rax = in[24];
+    const double ray = in[25];
+    const double raz = in[26];
+    const double pc_c0 = m*rz;
+    const double pc_c1 = m*ry;
+    const double pc_c2 = (ry*ry);
+    const double pc_c3 = (rz*rz);
+    const double pc_c4 = m*rx;
+    const double pc_c5 = (rx*rx);
+    const double pc_c6 = e1x*m;
+    const double pc_c7 = e2x*m;
+    const double pc_c8 = e1y*m;
+    const double pc_c9 = e2y*m;
+    const double pc_c10 = e1z*m;
+    const double pc_c11 = e2z*m;
+    const double pc_c12 = m*(e1x*e2x + e1y*e2y + e1z*e2z);
+    const double pc_c13 = 2*wz;
+    const double pc_c14 = 2*rdz;
+    const double pc_c15 = rx*wz - rz*wx;
+    const double pc_c16 = -rx*wy + ry*wx;
+    const double pc_c17 = gx + pc_c13*rdy - pc_c14*wy + pc_c15*wz - pc_c16*wy - rax + vy*wz - vz*wy;
+    const double pc_c18 = -ry*wz + rz*wy;
+    const double pc_c19 = gy - pc_c13*rdx + pc_c14*wx + pc_c16*wx - pc_c18*wz - ray - vx*wz + vz*wx;
+    const double pc_c20 = gz - pc_c15*wx + pc_c18*wy - raz + 2*rdx*wy - 2*rdy*wx + vx*wy - vy*wx;
+    out[0] = m;
+    out[1] = 0;
+    out[2] = m;
+    out[3] = 0;
+    out[4] = 0;
+    out[5] = m;
+    out[6] = 0;
+    out[7] = -pc_c0;
+    out[8] = pc_c1;
+    out[9] = m*(pc_c2 + pc_c3);
+    out[10] = pc_c0;
+    out[11] = 0;
+    out[12] = -pc_c4;
+    out[13] = -pc_c1*rx;
+    out[14] = m*(pc_c3 + pc_c5);
+    out[15] = -pc_c1;
+    out[16] = pc_c4;
+    out[17] = 0;
+    out[18] = -pc_c0*rx;
+    out[19] = -pc_c0*ry;
+    out[20] = m*(pc_c2 + pc_c5);
+    out[21] = pc_c6;
+    out[22] = pc_c7;
+    out[23] = pc_c8;
+    out[24] = pc_c9;
+    out[25] = pc_c10;
+    out[26] = pc_c11;
+    out[27] = m*(-e1y*rz + e1z*ry);
+    out[28] = m*(-e2y*rz + e2z*ry);
+    out[29] = m*(e1x*rz - e1z*rx);
+    out[30] = m*(e2x*rz - e2z*rx);
+    out[31] = m*(-e1x*ry + e1y*rx);
+    out[32] = m*(-e2x*ry + e2y*rx);
+    out[33] = m*((e1x*e1x) + (e1y*e1y) + (e1z*e1z));
+    out[34] = pc_c12;
+    out[35] = pc_c12;
+    out[36] = m*((e2x*e2x) + (e2y*e2y) + (e2z*e2z));
+    out[37] = m*pc_c17;
+    out[38] = m*pc_c19;
+    out[39] = m*pc_c20;
+    out[40] = -pc_c0*pc_c19 + pc_c1*pc_c20;
+    out[41] = m*pc_c17*rz - pc_c20*pc_c4;
+    out[42] = -pc_c1*pc_c17 + pc_c19*pc_c4;
+    out[43] = pc_c10*pc_c20 + pc_c17*pc_c6 + pc_c19*pc_c8 + tau_y;
+    out[44] = pc_c11*pc_c20 + pc_c17*pc_c7 + pc_c19*pc_c9 + tau_z;
+}
+
+/* Kernel pend_red (generator/bodies.py): the same code for every vehicle. */
+static void k_pend_red(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double gx = in[6];
+    const double gy = in[7];
+    const double gz = in[8];
+    const double m = in[9];
+    const double tau_y = in[10];
+    const double tau_z = in[11];
+    const double rx = in[12];
+    const double ry = in[13];
+    const double rz = in[14];
+    const double e1x = in[15];
+    const double e1y = in[16];
+    const double e1z = in[17];
+    const double e2x = in[18];
+    const double e2y = in[19];
+    const double e2z = in[20];
+    const double rdx = in[21];
+    const double rdy = in[22];
+    const double rdz = in[23];
+    const double rax = in[24];
+    const double ray = in[25];
+    const double raz = in[26];
+    const double pr_c0 = e1y*e2z - e1z*e2y;
+    const double pr_c1 = e1x*e2x + e1y*e2y + e1z*e2z;
+    const double pr_c2 = (e1x*e1x) + (e1y*e1y) + (e1z*e1z);
+    const double pr_c3 = (e2x*e2x) + (e2y*e2y) + (e2z*e2z);
+    const double pr_c4 = -(pr_c1*pr_c1) + pr_c2*pr_c3;
+    const double pr_c5 = (1.0/(pr_c4));
+    const double pr_c6 = m*pr_c5;
+    const double pr_c7 = -e1x*e2z + e1z*e2x;
+    const double pr_c8 = pr_c0*pr_c6;
+    const double pr_c9 = e1x*e2y - e1y*e2x;
+    const double pr_c10 = pr_c6*pr_c7;
+    const double pr_c11 = -pr_c7*rz + pr_c9*ry;
+    const double pr_c12 = pr_c6*pr_c9;
+    const double pr_c13 = pr_c0*rz - pr_c9*rx;
+    const double pr_c14 = pr_c11*pr_c6;
+    const double pr_c15 = -pr_c0*ry + pr_c7*rx;
+    const double pr_c16 = pr_c5*tau_y;
+    const double pr_c17 = -pr_c1;
+    const double pr_c18 = pr_c5*tau_z;
+    const double pr_c19 = pr_c16*pr_c3 + pr_c17*pr_c18;
+    const double pr_c20 = pr_c16*pr_c17 + pr_c18*pr_c2;
+    const double pr_c21 = 2*wy;
+    const double pr_c22 = 2*rdy;
+    const double pr_c23 = -ry*wz + rz*wy;
+    const double pr_c24 = rx*wz - rz*wx;
+    const double pr_c25 = m*(gz + pr_c21*rdx - pr_c22*wx + pr_c23*wy - pr_c24*wx - raz + vx*wy - vy*wx);
+    const double pr_c26 = -rx*wy + ry*wx;
+    const double pr_c27 = m*(gy - pr_c23*wz + pr_c26*wx - ray - 2*rdx*wz + 2*rdz*wx - vx*wz + vz*wx);
+    const double pr_c28 = m*(gx - pr_c21*rdz + pr_c22*wz + pr_c24*wz - pr_c26*wy - rax + vy*wz - vz*wy);
+    const double pr_c29 = pr_c0*pr_c28 + pr_c25*pr_c9 + pr_c27*pr_c7;
+    const double pr_c30 = -e1x*pr_c19 - e2x*pr_c20 + pr_c0*pr_c29*pr_c5;
+    const double pr_c31 = -e1y*pr_c19 - e2y*pr_c20 + pr_c29*pr_c5*pr_c7;
+    const double pr_c32 = -e1z*pr_c19 - e2z*pr_c20 + pr_c29*pr_c5*pr_c9;
+    const double pr_c33 = pr_c3*pr_c5;
+    const double pr_c34 = pr_c17*pr_c5;
+    const double pr_c35 = -e1y*rz + e1z*ry;
+    const double pr_c36 = -e2y*rz + e2z*ry;
+    const double pr_c37 = e1x*rz - e1z*rx;
+    const double pr_c38 = e2x*rz - e2z*rx;
+    const double pr_c39 = -e1x*ry + e1y*rx;
+    const double pr_c40 = -e2x*ry + e2y*rx;
+    const double pr_c41 = pr_c2*pr_c5;
+    const double pr_c42 = (1.0/(m));
+    const double pr_c43 = e1x*pr_c28 + e1y*pr_c27 + e1z*pr_c25;
+    const double pr_c44 = e2x*pr_c28 + e2y*pr_c27 + e2z*pr_c25;
+    out[0] = (pr_c0*pr_c0)*pr_c6;
+    out[1] = pr_c7*pr_c8;
+    out[2] = pr_c6*(pr_c7*pr_c7);
+    out[3] = pr_c8*pr_c9;
+    out[4] = pr_c10*pr_c9;
+    out[5] = pr_c6*(pr_c9*pr_c9);
+    out[6] = pr_c11*pr_c8;
+    out[7] = pr_c10*pr_c11;
+    out[8] = pr_c11*pr_c12;
+    out[9] = (pr_c11*pr_c11)*pr_c6;
+    out[10] = pr_c13*pr_c8;
+    out[11] = pr_c10*pr_c13;
+    out[12] = pr_c12*pr_c13;
+    out[13] = pr_c13*pr_c14;
+    out[14] = (pr_c13*pr_c13)*pr_c6;
+    out[15] = pr_c15*pr_c8;
+    out[16] = pr_c10*pr_c15;
+    out[17] = pr_c12*pr_c15;
+    out[18] = pr_c14*pr_c15;
+    out[19] = pr_c13*pr_c15*pr_c6;
+    out[20] = (pr_c15*pr_c15)*pr_c6;
+    out[21] = pr_c30;
+    out[22] = pr_c31;
+    out[23] = pr_c32;
+    out[24] = -pr_c31*rz + pr_c32*ry;
+    out[25] = pr_c30*rz - pr_c32*rx;
+    out[26] = -pr_c30*ry + pr_c31*rx;
+    out[27] = e1x*pr_c33 + e2x*pr_c34;
+    out[28] = e1y*pr_c33 + e2y*pr_c34;
+    out[29] = e1z*pr_c33 + e2z*pr_c34;
+    out[30] = pr_c33*pr_c35 + pr_c34*pr_c36;
+    out[31] = pr_c33*pr_c37 + pr_c34*pr_c38;
+    out[32] = pr_c33*pr_c39 + pr_c34*pr_c40;
+    out[33] = e1x*pr_c34 + e2x*pr_c41;
+    out[34] = e1y*pr_c34 + e2y*pr_c41;
+    out[35] = e1z*pr_c34 + e2z*pr_c41;
+    out[36] = pr_c34*pr_c35 + pr_c36*pr_c41;
+    out[37] = pr_c34*pr_c37 + pr_c38*pr_c41;
+    out[38] = pr_c34*pr_c39 + pr_c40*pr_c41;
+    out[39] = pr_c19*pr_c42 + pr_c42*(pr_c33*pr_c43 + pr_c34*pr_c44);
+    out[40] = pr_c20*pr_c42 + pr_c42*(pr_c34*pr_c43 + pr_c41*pr_c44);
+    out[41] = pr_c4;
+    out[42] = pr_c3;
+}
+
+/* Kernel pend_acc (generator/bodies.py): the same code for every vehicle. */
+static void k_pend_acc(const double *in, double *out)
+{
+    const double K00 = in[0];
+    const double K01 = in[1];
+    const double K02 = in[2];
+    const double K03 = in[3];
+    const double K04 = in[4];
+    const double K05 = in[5];
+    const double K10 = in[6];
+    const double K11 = in[7];
+    const double K12 = in[8];
+    const double K13 = in[9];
+    const double K14 = in[10];
+    const double K15 = in[11];
+    const double k0 = in[12];
+    const double k1 = in[13];
+    const double dvx = in[14];
+    const double dvy = in[15];
+    const double dvz = in[16];
+    const double dwx = in[17];
+    const double dwy = in[18];
+    const double dwz = in[19];
+    out[0] = -K00*dvx - K01*dvy - K02*dvz - K03*dwx - K04*dwy - K05*dwz + k0;
+    out[1] = -K10*dvx - K11*dvy - K12*dvz - K13*dwx - K14*dwy - K15*dwz + k1;
+}
+
+/* Kernel pend_out (generator/bodies.py): the same code for every vehicle. */
+static void k_pend_out(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double m = in[9];
+    const double rx = in[12];
+    const double ry = in[13];
+    const double rz = in[14];
+    const double rdx = in[21];
+    const double rdy = in[22];
+    const double rdz = in[23];
+    const double po_c0 = rdx - ry*wz + rz*wy + vx;
+    const double po_c1 = rdy + rx*wz - rz*wx + vy;
+    const double po_c2 = rdz - rx*wy + ry*wx + vz;
+    out[0] = m;
+    out[1] = m*rx;
+    out[2] = m*ry;
+    out[3] = m*rz;
+    out[4] = m*po_c0;
+    out[5] = m*po_c1;
+    out[6] = m*po_c2;
+    out[7] = (1.0/2.0)*m*((po_c0*po_c0) + (po_c1*po_c1) + (po_c2*po_c2));
+    out[8] = m*(-po_c1*rz + po_c2*ry);
+    out[9] = m*(po_c0*rz - po_c2*rx);
+    out[10] = m*(-po_c0*ry + po_c1*rx);
+}
+
+/* Kernel rigid (generator/bodies.py): the same code for every vehicle. */
+static void k_rigid(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double gx = in[6];
+    const double gy = in[7];
+    const double gz = in[8];
+    const double m = in[9];
+    const double cx = in[10];
+    const double cy = in[11];
+    const double cz = in[12];
+    const double cdx = in[13];
+    const double cdy = in[14];
+    const double cdz = in[15];
+    const double cax = in[16];
+    const double cay = in[17];
+    const double caz = in[18];
+    const double Jxx = in[19];
+    const double Jyy = in[20];
+    const double Jzz = in[21];
+    const double Jxy = in[22];
+    const double Jxz = in[23];
+    const double Jyz = in[24];
+    const double rc_c0 = cz*m;
+    const double rc_c1 = cy*m;
+    const double rc_c2 = (cy*cy);
+    const double rc_c3 = (cz*cz);
+    const double rc_c4 = cx*m;
+    const double rc_c5 = (cx*cx);
+    const double rc_c6 = -cx*wy + cy*wx;
+    const double rc_c7 = cx*wz - cz*wx;
+    const double rc_c8 = -cax + 2*cdy*wz - 2*cdz*wy + gx - rc_c6*wy + rc_c7*wz + vy*wz - vz*wy;
+    const double rc_c9 = -cy*wz + cz*wy;
+    const double rc_c10 = -cay - 2*cdx*wz + 2*cdz*wx + gy + rc_c6*wx - rc_c9*wz - vx*wz + vz*wx;
+    const double rc_c11 = -caz + 2*cdx*wy - 2*cdy*wx + gz - rc_c7*wx + rc_c9*wy + vx*wy - vy*wx;
+    const double rc_c12 = Jxy*wx + Jyy*wy + Jyz*wz;
+    const double rc_c13 = Jxz*wx + Jyz*wy + Jzz*wz;
+    const double rc_c14 = Jxx*wx + Jxy*wy + Jxz*wz;
+    out[0] = m;
+    out[1] = 0;
+    out[2] = m;
+    out[3] = 0;
+    out[4] = 0;
+    out[5] = m;
+    out[6] = 0;
+    out[7] = -rc_c0;
+    out[8] = rc_c1;
+    out[9] = Jxx + m*(rc_c2 + rc_c3);
+    out[10] = rc_c0;
+    out[11] = 0;
+    out[12] = -rc_c4;
+    out[13] = Jxy - cx*rc_c1;
+    out[14] = Jyy + m*(rc_c3 + rc_c5);
+    out[15] = -rc_c1;
+    out[16] = rc_c4;
+    out[17] = 0;
+    out[18] = Jxz - cx*rc_c0;
+    out[19] = Jyz - cy*rc_c0;
+    out[20] = Jzz + m*(rc_c2 + rc_c5);
+    out[21] = m*rc_c8;
+    out[22] = m*rc_c10;
+    out[23] = m*rc_c11;
+    out[24] = -rc_c0*rc_c10 + rc_c1*rc_c11 + rc_c12*wz - rc_c13*wy;
+    out[25] = cz*m*rc_c8 - rc_c11*rc_c4 + rc_c13*wx - rc_c14*wz;
+    out[26] = -rc_c1*rc_c8 + rc_c10*rc_c4 - rc_c12*wx + rc_c14*wy;
+}
+
+/* Kernel rigid_out (generator/bodies.py): the same code for every vehicle. */
+static void k_rigid_out(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double m = in[9];
+    const double cx = in[10];
+    const double cy = in[11];
+    const double cz = in[12];
+    const double cdx = in[13];
+    const double cdy = in[14];
+    const double cdz = in[15];
+    const double Jxx = in[19];
+    const double Jyy = in[20];
+    const double Jzz = in[21];
+    const double Jxy = in[22];
+    const double Jxz = in[23];
+    const double Jyz = in[24];
+    const double ro_c0 = cdx - cy*wz + cz*wy + vx;
+    const double ro_c1 = cdy + cx*wz - cz*wx + vy;
+    const double ro_c2 = cdz - cx*wy + cy*wx + vz;
+    const double ro_c3 = Jxx*wx + Jxy*wy + Jxz*wz;
+    const double ro_c4 = Jxy*wx + Jyy*wy + Jyz*wz;
+    const double ro_c5 = Jxz*wx + Jyz*wy + Jzz*wz;
+    out[0] = m;
+    out[1] = cx*m;
+    out[2] = cy*m;
+    out[3] = cz*m;
+    out[4] = m*ro_c0;
+    out[5] = m*ro_c1;
+    out[6] = m*ro_c2;
+    out[7] = (1.0/2.0)*m*((ro_c0*ro_c0) + (ro_c1*ro_c1) + (ro_c2*ro_c2)) + (1.0/2.0)*ro_c3*wx + (1.0/2.0)*ro_c4*wy + (1.0/2.0)*ro_c5*wz;
+    out[8] = m*(cy*ro_c2 - cz*ro_c1) + ro_c3;
+    out[9] = m*(-cx*ro_c2 + cz*ro_c0) + ro_c4;
+    out[10] = m*(cx*ro_c1 - cy*ro_c0) + ro_c5;
+}
+
+/* Kernel out_hub (generator/bodies.py): the same code for every vehicle. */
+static void k_out_hub(const double *in, double *out)
+{
+    const double sm = in[0];
+    const double smrx = in[1];
+    const double smry = in[2];
+    const double smrz = in[3];
+    const double spx = in[4];
+    const double spy = in[5];
+    const double spz = in[6];
+    const double ske = in[7];
+    const double shx = in[8];
+    const double shy = in[9];
+    const double shz = in[10];
+    const double rNx = in[11];
+    const double rNy = in[12];
+    const double rNz = in[13];
+    const double vx = in[14];
+    const double vy = in[15];
+    const double vz = in[16];
+    const double wx = in[17];
+    const double wy = in[18];
+    const double wz = in[19];
+    const double gNx = in[20];
+    const double gNy = in[21];
+    const double gNz = in[22];
+    const double gx = in[23];
+    const double gy = in[24];
+    const double gz = in[25];
+    const double C00 = in[26];
+    const double C01 = in[27];
+    const double C02 = in[28];
+    const double C10 = in[29];
+    const double C11 = in[30];
+    const double C12 = in[31];
+    const double C20 = in[32];
+    const double C21 = in[33];
+    const double C22 = in[34];
+    const double dvx = in[35];
+    const double dvy = in[36];
+    const double dvz = in[37];
+    const double dwx = in[38];
+    const double dwy = in[39];
+    const double dwz = in[40];
+    const double oh_c0 = (1.0/(sm));
+    const double oh_c1 = oh_c0*smrx;
+    const double oh_c2 = oh_c0*smry;
+    const double oh_c3 = oh_c0*smrz;
+    const double oh_c4 = -oh_c2*spz + oh_c3*spy + shx;
+    const double oh_c5 = oh_c1*spz - oh_c3*spx + shy;
+    const double oh_c6 = -oh_c1*spy + oh_c2*spx + shz;
+    out[0] = sm;
+    out[1] = oh_c1;
+    out[2] = oh_c2;
+    out[3] = oh_c3;
+    out[4] = ske;
+    out[5] = -gx*smrx - gy*smry - gz*smrz - sm*(gNx*rNx + gNy*rNy + gNz*rNz);
+    out[6] = C00*spx + C01*spy + C02*spz;
+    out[7] = C10*spx + C11*spy + C12*spz;
+    out[8] = C20*spx + C21*spy + C22*spz;
+    out[9] = C00*oh_c4 + C01*oh_c5 + C02*oh_c6;
+    out[10] = C10*oh_c4 + C11*oh_c5 + C12*oh_c6;
+    out[11] = C20*oh_c4 + C21*oh_c5 + C22*oh_c6;
+    out[12] = dvx - gx - vy*wz + vz*wy;
+    out[13] = dvy - gy + vx*wz - vz*wx;
+    out[14] = dvz - gz - vx*wy + vy*wx;
+    out[15] = dwx;
+    out[16] = dwy;
+    out[17] = dwz;
+}
+
+/* Kernel out_tank (generator/bodies.py): the same code for every vehicle. */
+static void k_out_tank(const double *in, double *out)
+{
+    const double fx = in[0];
+    const double fy = in[1];
+    const double fz = in[2];
+    const double dwx = in[3];
+    const double dwy = in[4];
+    const double dwz = in[5];
+    const double wx = in[6];
+    const double wy = in[7];
+    const double wz = in[8];
+    const double rTx = in[9];
+    const double rTy = in[10];
+    const double rTz = in[11];
+    const double xTx = in[12];
+    const double xTy = in[13];
+    const double xTz = in[14];
+    const double ot_c0 = -rTx*wy + rTy*wx;
+    const double ot_c1 = rTx*wz - rTz*wx;
+    const double ot_c2 = -rTy*wz + rTz*wy;
+    out[0] = xTx*(dwy*rTz - dwz*rTy + fx + ot_c0*wy - ot_c1*wz) + xTy*(-dwx*rTz + dwz*rTx + fy - ot_c0*wx + ot_c2*wz) + xTz*(dwx*rTy - dwy*rTx + fz + ot_c1*wx - ot_c2*wy);
 }
 
 /*
- * Block elimination of the arrowhead mass matrix (pendula couple only through the hub):
- * Schur complement on the 6x6 hub block, Cholesky, back substitution. O(NM).
+ * The vehicle: one row per tank (offset of its block in p, axis-aligned flag, position r_TS_S,
+ * C_ST row major) and per mode (its tank, offset of its block in p). generator/assemble.py.
  */
-static int solve(const double *blk, double *udot)
+#define NT 3
+struct tank_row { int p; int aligned; double r[3]; double C[9]; };
+struct mode_row { int tank; int p; };
+static const struct tank_row TANKS[3] = {
+    {16, 1, {1.0, 0.0, 0.0}, {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}},
+    {30, 1, {6.6, 0.0, 0.0}, {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}},
+    {44, 1, {8.6, 0.0, 0.0}, {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}},
+};
+static const struct mode_row MODES[NM1] = {
+    {0, 23},
+    {1, 37},
+};
+
+/* hub: r_dot_N (3), q_dot (4), g_S (3), C_NS (9); head: v_SN_S, omega_SN_S, g_S */
+static void hub_terms(const double *x, const double *u, double *hub, double *head)
 {
-    double S[36], r[6], L[36], y[6];
-    double Dinv[4 * NM1];
-    int i, j, k, m;
-    memcpy(S, blk, sizeof S);
-    memcpy(r, blk + OFF_FH, sizeof r);
-    for (m = 0; m < NM; ++m) {
-        const double *B = blk + OFF_B + 12 * m;
-        const double *D = blk + OFF_D + 4 * m;
-        const double *fp = blk + OFF_FP + 2 * m;
-        double *Di = Dinv + 4 * m;
-        const double det = D[0] * D[3] - D[1] * D[2];
-        /* det/D11^2 = cos^2(theta_z): stop within ~1e-6 rad of the joint singularity */
-        if (!(det > 1e-12 * D[3] * D[3])) {
-            return -1;
-        }
-        Di[0] = D[3] / det;
-        Di[1] = -D[1] / det;
-        Di[2] = -D[2] / det;
-        Di[3] = D[0] / det;
+    double in[13];
+    int i;
+    for (i = 0; i < 10; ++i) {
+        in[i] = x[3 + i];
+    }
+    for (i = 0; i < 3; ++i) {
+        in[10 + i] = u[6 + i];
+    }
+    k_hub(in, hub);
+    for (i = 0; i < 6; ++i) {
+        head[i] = x[7 + i];
+    }
+    for (i = 0; i < 3; ++i) {
+        head[6 + i] = hub[7 + i];
+    }
+}
+
+static void dry_inputs(const double *p, const double *head, double *in)
+{
+    int i;
+    for (i = 0; i < 9; ++i) {
+        in[i] = head[i];
+    }
+    in[9] = p[0];
+    for (i = 0; i < 3; ++i) {
+        in[10 + i] = p[1 + i];
+        in[13 + i] = p[10 + i];
+        in[16 + i] = p[13 + i];
+    }
+    for (i = 0; i < 6; ++i) {
+        in[19 + i] = p[4 + i];
+    }
+}
+
+/* the nonsloshing liquid of tank t: a rigid body at h0 on the tank axis */
+static void tank_inputs(const struct tank_row *t, const double *p, const double *head,
+                        double *in)
+{
+    const double *q = p + t->p;  /* m0, h0, I0_xx, I0_yy, I0_zz, dh0, ddh0 */
+    const double *C = t->C;
+    int i;
+    for (i = 0; i < 9; ++i) {
+        in[i] = head[i];
+    }
+    in[9] = q[0];
+    for (i = 0; i < 3; ++i) {
+        in[10 + i] = t->r[i] + q[1] * C[3 * i];
+        in[13 + i] = q[5] * C[3 * i];
+        in[16 + i] = q[6] * C[3 * i];
+    }
+    if (t->aligned) {
+        in[19] = q[2];
+        in[20] = q[3];
+        in[21] = q[4];
+        in[22] = 0.0;
+        in[23] = 0.0;
+        in[24] = 0.0;
+    } else {  /* C diag(I0) C^T */
+        static const int ii[6] = {0, 1, 2, 0, 0, 1}, jj[6] = {0, 1, 2, 1, 2, 2};
         for (i = 0; i < 6; ++i) {
-            const double w0 = B[2 * i] * Di[0] + B[2 * i + 1] * Di[2];
-            const double w1 = B[2 * i] * Di[1] + B[2 * i + 1] * Di[3];
-            r[i] -= w0 * fp[0] + w1 * fp[1];
-            for (j = 0; j < 6; ++j) {
-                S[6 * i + j] -= w0 * B[2 * j] + w1 * B[2 * j + 1];
+            const double *a = C + 3 * ii[i], *b = C + 3 * jj[i];
+            in[19 + i] = a[0] * q[2] * b[0] + a[1] * q[3] * b[1] + a[2] * q[4] * b[2];
+        }
+    }
+}
+
+/* pendulum m: kernel inputs, and its bob position and velocity relative to F_S */
+static void mode_inputs(int m, const double *x, const double *u, const double *p,
+                        const double *head, double *in)
+{
+    const struct tank_row *t = TANKS + MODES[m].tank;
+    const double *q = p + MODES[m].p;  /* m, l, h, dl, ddl, dh, ddh */
+    double kin_in[10], kin[15];
+    int i, k;
+    kin_in[0] = x[13 + 2 * m];
+    kin_in[1] = x[14 + 2 * m];
+    kin_in[2] = x[13 + 2 * NM + 2 * m];
+    kin_in[3] = x[14 + 2 * NM + 2 * m];
+    for (i = 0; i < 6; ++i) {
+        kin_in[4 + i] = q[1 + i];
+    }
+    k_pend_kin(kin_in, kin);
+    for (i = 0; i < 9; ++i) {
+        in[i] = head[i];
+    }
+    in[9] = q[0];
+    in[10] = u[9 + 2 * m];
+    in[11] = u[10 + 2 * m];
+    if (t->aligned) {
+        for (i = 0; i < 15; ++i) {
+            in[12 + i] = kin[i];
+        }
+    } else {  /* tank axes -> F_S components */
+        for (k = 0; k < 5; ++k) {
+            const double *a = kin + 3 * k;
+            for (i = 0; i < 3; ++i) {
+                in[12 + 3 * k + i] = t->C[3 * i] * a[0] + t->C[3 * i + 1] * a[1]
+                                     + t->C[3 * i + 2] * a[2];
             }
         }
     }
+    for (i = 0; i < 3; ++i) {
+        in[12 + i] += t->r[i];
+    }
+}
+
+static const int TRI_I[21] = {
+0, 1, 1, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 4, 5, 5, 5, 5, 5, 5
+};
+static const int TRI_J[21] = {
+0, 0, 1, 0, 1, 2, 0, 1, 2, 3, 0, 1, 2, 3, 4, 0, 1, 2, 3, 4, 5
+};
+
+/*
+ * Mass-matrix blocks, forcing and kinematics, summed body by body. blk layout: hub block A
+ * (36, row major), hub-pendulum blocks B_j (12 each, 6x2 row major), pendulum blocks D_j (4
+ * each), hub forcing (6), pendulum forcing (2 each), kinematics r_dot_N (3) and q_dot (4).
+ */
+static void blocks(const double *x, const double *u, const double *p, double *blk)
+{
+    double hub[19], head[9], in[27], out[45], tri[21];
+    double *fh = blk + OFF_FH;
+    int i, k, m;
+    hub_terms(x, u, hub, head);
+    for (i = 0; i < 7; ++i) {
+        blk[OFF_KIN + i] = hub[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        fh[i] = u[i];  /* external force at the F_S origin and torque about it */
+    }
+    dry_inputs(p, head, in);
+    k_rigid(in, out);
+    for (i = 0; i < 21; ++i) {
+        tri[i] = out[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        fh[i] += out[21 + i];
+    }
+    for (k = 0; k < NT; ++k) {
+        tank_inputs(TANKS + k, p, head, in);
+        k_rigid(in, out);
+        for (i = 0; i < 21; ++i) {
+            tri[i] += out[i];
+        }
+        for (i = 0; i < 6; ++i) {
+            fh[i] += out[21 + i];
+        }
+    }
+    for (m = 0; m < NM; ++m) {
+        mode_inputs(m, x, u, p, head, in);
+        k_pend(in, out);
+        for (i = 0; i < 21; ++i) {
+            tri[i] += out[i];
+        }
+        memcpy(blk + OFF_B + 12 * m, out + 21, 12 * sizeof(double));
+        memcpy(blk + OFF_D + 4 * m, out + 33, 4 * sizeof(double));
+        for (i = 0; i < 6; ++i) {
+            fh[i] += out[37 + i];
+        }
+        blk[OFF_FP + 2 * m] = out[43];
+        blk[OFF_FP + 2 * m + 1] = out[44];
+    }
+    for (i = 0; i < 21; ++i) {
+        blk[6 * TRI_I[i] + TRI_J[i]] = tri[i];
+        blk[6 * TRI_J[i] + TRI_I[i]] = tri[i];
+    }
+}
+
+/* Solve S a = r for the 6x6 symmetric positive definite S (lower triangle read). */
+static int cholesky6(const double *S, const double *r, double *a)
+{
+    double L[36], y[6];
+    int i, j, k;
     for (i = 0; i < 6; ++i) {
         for (j = 0; j <= i; ++j) {
             double acc = S[6 * i + j];
@@ -659,39 +1041,92 @@ static int solve(const double *blk, double *udot)
     for (i = 5; i >= 0; --i) {
         double acc = y[i];
         for (k = i + 1; k < 6; ++k) {
-            acc -= L[6 * k + i] * udot[k];
+            acc -= L[6 * k + i] * a[k];
         }
-        udot[i] = acc / L[6 * i + i];
-    }
-    for (m = 0; m < NM; ++m) {
-        const double *B = blk + OFF_B + 12 * m;
-        const double *fp = blk + OFF_FP + 2 * m;
-        const double *Di = Dinv + 4 * m;
-        double r0 = fp[0], r1 = fp[1];
-        for (i = 0; i < 6; ++i) {
-            r0 -= B[2 * i] * udot[i];
-            r1 -= B[2 * i + 1] * udot[i];
-        }
-        udot[6 + 2 * m] = Di[0] * r0 + Di[1] * r1;
-        udot[7 + 2 * m] = Di[2] * r0 + Di[3] * r1;
+        a[i] = acc / L[6 * i + i];
     }
     return 0;
 }
 
-static int speeds_dot(const double *x, const double *u, const double *p, double *blk,
+/*
+ * Generalized accelerations without forming the blocks: every pendulum is eliminated in closed
+ * form (k_pend_red: a rank-one update of the hub system), the 6x6 hub system solved by
+ * Cholesky, then the angle accelerations follow (k_pend_acc). O(NM). generator/assemble.py.
+ */
+static int speeds_dot(const double *x, const double *u, const double *p, double *kin,
                       double *udot)
 {
-    blocks(x, u, p, blk);
-    return solve(blk, udot);
+    double hub[19], head[9], in[27], out[43], tri[21], S[36], r[6];
+    double keep[NM1][20];  /* per mode: K (2x6), k0 (2), then the hub accelerations */
+    int i, k, m;
+    hub_terms(x, u, hub, head);
+    for (i = 0; i < 7; ++i) {
+        kin[i] = hub[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        r[i] = u[i];  /* external force at the F_S origin and torque about it */
+    }
+    dry_inputs(p, head, in);
+    k_rigid(in, out);
+    for (i = 0; i < 21; ++i) {
+        tri[i] = out[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        r[i] += out[21 + i];
+    }
+    for (k = 0; k < NT; ++k) {
+        tank_inputs(TANKS + k, p, head, in);
+        k_rigid(in, out);
+        for (i = 0; i < 21; ++i) {
+            tri[i] += out[i];
+        }
+        for (i = 0; i < 6; ++i) {
+            r[i] += out[21 + i];
+        }
+    }
+    for (m = 0; m < NM; ++m) {
+        mode_inputs(m, x, u, p, head, in);
+        k_pend_red(in, out);
+        /* the test of the block solve on D = m G: det D / D_22^2 = cos^2(theta_z) stops within
+           ~1e-6 rad of the joint singularity, and a zero mass fails it too */
+        {
+            const double mm = in[9] * in[9];
+            if (!(mm * out[41] > 1e-12 * mm * out[42] * out[42])) {
+                return -1;
+            }
+        }
+        for (i = 0; i < 21; ++i) {
+            tri[i] += out[i];
+        }
+        for (i = 0; i < 6; ++i) {
+            r[i] += out[21 + i];
+        }
+        for (i = 0; i < 14; ++i) {
+            keep[m][i] = out[27 + i];
+        }
+    }
+    for (i = 0; i < 21; ++i) {
+        S[6 * TRI_I[i] + TRI_J[i]] = tri[i];
+    }
+    if (cholesky6(S, r, udot) != 0) {
+        return -1;
+    }
+    for (m = 0; m < NM; ++m) {
+        for (i = 0; i < 6; ++i) {
+            keep[m][14 + i] = udot[i];
+        }
+        k_pend_acc(keep[m], udot + 6 + 2 * m);
+    }
+    return 0;
 }
 
 int callisto_like_xdot(const double *x, const double *u, const double *p, double *xdot)
 {
-    double blk[NBLK], udot[CALLISTO_LIKE_N_SPEEDS];
+    double kin[7], udot[CALLISTO_LIKE_N_SPEEDS];
     int i;
-    const int status = speeds_dot(x, u, p, blk, udot);
+    const int status = speeds_dot(x, u, p, kin, udot);
     for (i = 0; i < 7; ++i) {
-        xdot[i] = blk[OFF_KIN + i];
+        xdot[i] = kin[i];
     }
     for (i = 0; i < 6; ++i) {
         xdot[7 + i] = udot[i];
@@ -705,247 +1140,58 @@ int callisto_like_xdot(const double *x, const double *u, const double *p, double
 
 int callisto_like_outputs(const double *x, const double *u, const double *p, double *y)
 {
-    double blk[NBLK], udot[CALLISTO_LIKE_N_SPEEDS];
-    const int status = speeds_dot(x, u, p, blk, udot);
-    {
-        const double rT_H2O2_x = 8.6;
-        const double rT_H2O2_y = 0.0;
-        const double rT_H2O2_z = 0.0;
-        const double rT_LH2_x = 1.0;
-        const double rT_LH2_y = 0.0;
-        const double rT_LH2_z = 0.0;
-        const double rT_LOX_x = 6.6;
-        const double rT_LOX_y = 0.0;
-        const double rT_LOX_z = 0.0;
-        const double m_dry = p[0];
-        const double r_DS_S_x = p[1];
-        const double r_DS_S_y = p[2];
-        const double r_DS_S_z = p[3];
-        const double I_dry_xx = p[4];
-        const double I_dry_yy = p[5];
-        const double I_dry_zz = p[6];
-        const double I_dry_xy = p[7];
-        const double I_dry_xz = p[8];
-        const double I_dry_yz = p[9];
-        const double dr_DS_S_x = p[10];
-        const double dr_DS_S_y = p[11];
-        const double dr_DS_S_z = p[12];
-        const double m0_LH2 = p[16];
-        const double h0_LH2 = p[17];
-        const double I0_xx_LH2 = p[18];
-        const double I0_yy_LH2 = p[19];
-        const double I0_zz_LH2 = p[20];
-        const double dh0_LH2 = p[21];
-        const double m_LH2_1 = p[23];
-        const double l_LH2_1 = p[24];
-        const double h_LH2_1 = p[25];
-        const double dl_LH2_1 = p[26];
-        const double dh_LH2_1 = p[28];
-        const double m0_LOX = p[30];
-        const double h0_LOX = p[31];
-        const double I0_xx_LOX = p[32];
-        const double I0_yy_LOX = p[33];
-        const double I0_zz_LOX = p[34];
-        const double dh0_LOX = p[35];
-        const double m_LOX_1 = p[37];
-        const double l_LOX_1 = p[38];
-        const double h_LOX_1 = p[39];
-        const double dl_LOX_1 = p[40];
-        const double dh_LOX_1 = p[42];
-        const double m0_H2O2 = p[44];
-        const double h0_H2O2 = p[45];
-        const double I0_xx_H2O2 = p[46];
-        const double I0_yy_H2O2 = p[47];
-        const double I0_zz_H2O2 = p[48];
-        const double dh0_H2O2 = p[49];
-        const double g_N_x = u[6];
-        const double g_N_y = u[7];
-        const double g_N_z = u[8];
-        const double dv_SN_S_x = udot[0];
-        const double dv_SN_S_y = udot[1];
-        const double dv_SN_S_z = udot[2];
-        const double domega_SN_S_x = udot[3];
-        const double domega_SN_S_y = udot[4];
-        const double domega_SN_S_z = udot[5];
-        const double r_SN_N_x = x[0];
-        const double r_SN_N_y = x[1];
-        const double r_SN_N_z = x[2];
-        const double q_SN_0 = x[3];
-        const double q_SN_1 = x[4];
-        const double q_SN_2 = x[5];
-        const double q_SN_3 = x[6];
-        const double v_SN_S_x = x[7];
-        const double v_SN_S_y = x[8];
-        const double v_SN_S_z = x[9];
-        const double omega_SN_S_x = x[10];
-        const double omega_SN_S_y = x[11];
-        const double omega_SN_S_z = x[12];
-        const double theta_y_LH2_1 = x[13];
-        const double theta_z_LH2_1 = x[14];
-        const double theta_y_LOX_1 = x[15];
-        const double theta_z_LOX_1 = x[16];
-        const double dtheta_y_LH2_1 = x[17];
-        const double dtheta_z_LH2_1 = x[18];
-        const double dtheta_y_LOX_1 = x[19];
-        const double dtheta_z_LOX_1 = x[20];
-        const double qn0 = q_SN_0/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-        const double qn1 = q_SN_1/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-        const double qn2 = q_SN_2/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-        const double qn3 = q_SN_3/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-        const double C_NS_00 = -2*(qn2*qn2) - 2*(qn3*qn3) + 1;
-        const double C_NS_01 = -2*qn0*qn3 + 2*qn1*qn2;
-        const double C_NS_02 = 2*qn0*qn2 + 2*qn1*qn3;
-        const double C_NS_10 = 2*qn0*qn3 + 2*qn1*qn2;
-        const double C_NS_11 = -2*(qn1*qn1) - 2*(qn3*qn3) + 1;
-        const double C_NS_12 = -2*qn0*qn1 + 2*qn2*qn3;
-        const double C_NS_20 = -2*qn0*qn2 + 2*qn1*qn3;
-        const double C_NS_21 = 2*qn0*qn1 + 2*qn2*qn3;
-        const double C_NS_22 = -2*(qn1*qn1) - 2*(qn2*qn2) + 1;
-        const double g_S_x = C_NS_00*g_N_x + C_NS_10*g_N_y + C_NS_20*g_N_z;
-        const double g_S_y = C_NS_01*g_N_x + C_NS_11*g_N_y + C_NS_21*g_N_z;
-        const double g_S_z = C_NS_02*g_N_x + C_NS_12*g_N_y + C_NS_22*g_N_z;
-        const double o_c0 = m0_H2O2 + m0_LH2 + m0_LOX + m_LH2_1 + m_LOX_1 + m_dry;
-        const double o_c1 = (1.0/(o_c0));
-        const double o_c2 = h0_H2O2 + rT_H2O2_x;
-        const double o_c3 = h0_LH2 + rT_LH2_x;
-        const double o_c4 = h0_LOX + rT_LOX_x;
-        const double o_c5 = cos(theta_y_LH2_1);
-        const double o_c6 = cos(theta_z_LH2_1);
-        const double o_c7 = l_LH2_1*o_c6;
-        const double o_c8 = o_c5*o_c7;
-        const double o_c9 = h_LH2_1 - o_c8 + rT_LH2_x;
-        const double o_c10 = cos(theta_y_LOX_1);
-        const double o_c11 = cos(theta_z_LOX_1);
-        const double o_c12 = l_LOX_1*o_c11;
-        const double o_c13 = o_c10*o_c12;
-        const double o_c14 = h_LOX_1 - o_c13 + rT_LOX_x;
-        const double o_c15 = m0_H2O2*o_c2 + m0_LH2*o_c3 + m0_LOX*o_c4 + m_LH2_1*o_c9 + m_LOX_1*o_c14 + m_dry*r_DS_S_x;
-        const double o_c16 = o_c1*o_c15;
-        const double o_c17 = sin(theta_z_LH2_1);
-        const double o_c18 = l_LH2_1*o_c17;
-        const double o_c19 = o_c18 - rT_LH2_y;
-        const double o_c20 = -o_c19;
-        const double o_c21 = sin(theta_z_LOX_1);
-        const double o_c22 = l_LOX_1*o_c21;
-        const double o_c23 = o_c22 - rT_LOX_y;
-        const double o_c24 = -o_c23;
-        const double o_c25 = m0_H2O2*rT_H2O2_y + m0_LH2*rT_LH2_y + m0_LOX*rT_LOX_y + m_LH2_1*o_c20 + m_LOX_1*o_c24 + m_dry*r_DS_S_y;
-        const double o_c26 = o_c1*o_c25;
-        const double o_c27 = sin(theta_y_LH2_1);
-        const double o_c28 = o_c27*o_c7;
-        const double o_c29 = o_c28 + rT_LH2_z;
-        const double o_c30 = sin(theta_y_LOX_1);
-        const double o_c31 = o_c12*o_c30;
-        const double o_c32 = o_c31 + rT_LOX_z;
-        const double o_c33 = m0_H2O2*rT_H2O2_z + m0_LH2*rT_LH2_z + m0_LOX*rT_LOX_z + m_LH2_1*o_c29 + m_LOX_1*o_c32 + m_dry*r_DS_S_z;
-        const double o_c34 = o_c1*o_c33;
-        const double o_c35 = (1.0/2.0)*(omega_SN_S_x*omega_SN_S_x);
-        const double o_c36 = (1.0/2.0)*(omega_SN_S_y*omega_SN_S_y);
-        const double o_c37 = (1.0/2.0)*(omega_SN_S_z*omega_SN_S_z);
-        const double o_c38 = I_dry_xx*omega_SN_S_x + I_dry_xy*omega_SN_S_y + I_dry_xz*omega_SN_S_z;
-        const double o_c39 = I_dry_xy*omega_SN_S_x + I_dry_yy*omega_SN_S_y + I_dry_yz*omega_SN_S_z;
-        const double o_c40 = I_dry_xz*omega_SN_S_x + I_dry_yz*omega_SN_S_y + I_dry_zz*omega_SN_S_z;
-        const double o_c41 = dr_DS_S_x + omega_SN_S_y*r_DS_S_z - omega_SN_S_z*r_DS_S_y + v_SN_S_x;
-        const double o_c42 = dr_DS_S_y - omega_SN_S_x*r_DS_S_z + omega_SN_S_z*r_DS_S_x + v_SN_S_y;
-        const double o_c43 = dr_DS_S_z + omega_SN_S_x*r_DS_S_y - omega_SN_S_y*r_DS_S_x + v_SN_S_z;
-        const double o_c44 = dh0_H2O2 + omega_SN_S_y*rT_H2O2_z - omega_SN_S_z*rT_H2O2_y + v_SN_S_x;
-        const double o_c45 = omega_SN_S_x*rT_H2O2_y;
-        const double o_c46 = -o_c2*omega_SN_S_y + o_c45 + v_SN_S_z;
-        const double o_c47 = omega_SN_S_x*rT_H2O2_z;
-        const double o_c48 = o_c2*omega_SN_S_z - o_c47 + v_SN_S_y;
-        const double o_c49 = dh0_LH2 + omega_SN_S_y*rT_LH2_z - omega_SN_S_z*rT_LH2_y + v_SN_S_x;
-        const double o_c50 = omega_SN_S_x*rT_LH2_y;
-        const double o_c51 = -o_c3*omega_SN_S_y + o_c50 + v_SN_S_z;
-        const double o_c52 = omega_SN_S_x*rT_LH2_z;
-        const double o_c53 = o_c3*omega_SN_S_z - o_c52 + v_SN_S_y;
-        const double o_c54 = dh0_LOX + omega_SN_S_y*rT_LOX_z - omega_SN_S_z*rT_LOX_y + v_SN_S_x;
-        const double o_c55 = omega_SN_S_x*rT_LOX_y;
-        const double o_c56 = -o_c4*omega_SN_S_y + o_c55 + v_SN_S_z;
-        const double o_c57 = omega_SN_S_x*rT_LOX_z;
-        const double o_c58 = o_c4*omega_SN_S_z - o_c57 + v_SN_S_y;
-        const double o_c59 = -v_SN_S_y;
-        const double o_c60 = dl_LH2_1*o_c17 + dtheta_z_LH2_1*o_c7;
-        const double o_c61 = -o_c29*omega_SN_S_x - o_c59 - o_c60 + o_c9*omega_SN_S_z;
-        const double o_c62 = dl_LH2_1*o_c6;
-        const double o_c63 = dtheta_z_LH2_1*o_c18;
-        const double o_c64 = dh_LH2_1 + dtheta_y_LH2_1*o_c28 - o_c5*o_c62 + o_c5*o_c63;
-        const double o_c65 = -o_c20*omega_SN_S_z + o_c29*omega_SN_S_y + o_c64 + v_SN_S_x;
-        const double o_c66 = dtheta_y_LH2_1*o_c8 + o_c27*o_c62 - o_c27*o_c63;
-        const double o_c67 = o_c20*omega_SN_S_x + o_c66 - o_c9*omega_SN_S_y + v_SN_S_z;
-        const double o_c68 = dl_LOX_1*o_c21 + dtheta_z_LOX_1*o_c12;
-        const double o_c69 = o_c14*omega_SN_S_z - o_c32*omega_SN_S_x - o_c59 - o_c68;
-        const double o_c70 = dl_LOX_1*o_c11;
-        const double o_c71 = dtheta_z_LOX_1*o_c22;
-        const double o_c72 = dh_LOX_1 + dtheta_y_LOX_1*o_c31 - o_c10*o_c70 + o_c10*o_c71;
-        const double o_c73 = -o_c24*omega_SN_S_z + o_c32*omega_SN_S_y + o_c72 + v_SN_S_x;
-        const double o_c74 = dtheta_y_LOX_1*o_c13 + o_c30*o_c70 - o_c30*o_c71;
-        const double o_c75 = -o_c14*omega_SN_S_y + o_c24*omega_SN_S_x + o_c74 + v_SN_S_z;
-        const double o_c76 = m0_H2O2*o_c48 + m0_LH2*o_c53 + m0_LOX*o_c58 + m_LH2_1*o_c61 + m_LOX_1*o_c69 + m_dry*o_c42;
-        const double o_c77 = m0_H2O2*o_c44 + m0_LH2*o_c49 + m0_LOX*o_c54 + m_LH2_1*o_c65 + m_LOX_1*o_c73 + m_dry*o_c41;
-        const double o_c78 = m0_H2O2*o_c46 + m0_LH2*o_c51 + m0_LOX*o_c56 + m_LH2_1*o_c67 + m_LOX_1*o_c75 + m_dry*o_c43;
-        const double o_c79 = -o_c26;
-        const double o_c80 = o_c79 + rT_H2O2_y;
-        const double o_c81 = -o_c34;
-        const double o_c82 = o_c81 + rT_H2O2_z;
-        const double o_c83 = o_c79 + rT_LH2_y;
-        const double o_c84 = o_c81 + rT_LH2_z;
-        const double o_c85 = o_c79 + rT_LOX_y;
-        const double o_c86 = o_c81 + rT_LOX_z;
-        const double o_c87 = o_c29 + o_c81;
-        const double o_c88 = -o_c19 - o_c26;
-        const double o_c89 = o_c32 + o_c81;
-        const double o_c90 = -o_c23 - o_c26;
-        const double o_c91 = o_c79 + r_DS_S_y;
-        const double o_c92 = o_c81 + r_DS_S_z;
-        const double o_c93 = I0_xx_H2O2*omega_SN_S_x + I0_xx_LH2*omega_SN_S_x + I0_xx_LOX*omega_SN_S_x + m0_H2O2*(o_c46*o_c80 - o_c48*o_c82) + m0_LH2*(o_c51*o_c83 - o_c53*o_c84) + m0_LOX*(o_c56*o_c85 - o_c58*o_c86) + m_LH2_1*(-o_c61*o_c87 + o_c67*o_c88) + m_LOX_1*(-o_c69*o_c89 + o_c75*o_c90) + m_dry*(-o_c42*o_c92 + o_c43*o_c91) + o_c38;
-        const double o_c94 = -o_c16;
-        const double o_c95 = o_c2 + o_c94;
-        const double o_c96 = o_c3 + o_c94;
-        const double o_c97 = o_c4 + o_c94;
-        const double o_c98 = o_c9 + o_c94;
-        const double o_c99 = o_c14 + o_c94;
-        const double o_c100 = o_c94 + r_DS_S_x;
-        const double o_c101 = I0_zz_H2O2*omega_SN_S_z + I0_zz_LH2*omega_SN_S_z + I0_zz_LOX*omega_SN_S_z + m0_H2O2*(-o_c44*o_c80 + o_c48*o_c95) + m0_LH2*(-o_c49*o_c83 + o_c53*o_c96) + m0_LOX*(-o_c54*o_c85 + o_c58*o_c97) + m_LH2_1*(o_c61*o_c98 - o_c65*o_c88) + m_LOX_1*(o_c69*o_c99 - o_c73*o_c90) + m_dry*(o_c100*o_c42 - o_c41*o_c91) + o_c40;
-        const double o_c102 = I0_yy_H2O2*omega_SN_S_y + I0_yy_LH2*omega_SN_S_y + I0_yy_LOX*omega_SN_S_y + m0_H2O2*(o_c44*o_c82 - o_c46*o_c95) + m0_LH2*(o_c49*o_c84 - o_c51*o_c96) + m0_LOX*(o_c54*o_c86 - o_c56*o_c97) + m_LH2_1*(o_c65*o_c87 - o_c67*o_c98) + m_LOX_1*(o_c73*o_c89 - o_c75*o_c99) + m_dry*(-o_c100*o_c43 + o_c41*o_c92) + o_c39;
-        const double o_c103 = dv_SN_S_x - g_S_x + omega_SN_S_y*v_SN_S_z - omega_SN_S_z*v_SN_S_y;
-
-        y[0] = o_c0;
-        y[1] = o_c16;
-        y[2] = o_c26;
-        y[3] = o_c34;
-        y[4] = I0_xx_H2O2*o_c35 + I0_xx_LH2*o_c35 + I0_xx_LOX*o_c35 + I0_yy_H2O2*o_c36 + I0_yy_LH2*o_c36 + I0_yy_LOX*o_c36 + I0_zz_H2O2*o_c37 + I0_zz_LH2*o_c37 + I0_zz_LOX*o_c37 + (1.0/2.0)*m0_H2O2*((o_c44*o_c44) + (o_c46*o_c46) + (o_c48*o_c48)) + (1.0/2.0)*m0_LH2*((o_c49*o_c49) + (o_c51*o_c51) + (o_c53*o_c53)) + (1.0/2.0)*m0_LOX*((o_c54*o_c54) + (o_c56*o_c56) + (o_c58*o_c58)) + (1.0/2.0)*m_LH2_1*((o_c61*o_c61) + (o_c65*o_c65) + (o_c67*o_c67)) + (1.0/2.0)*m_LOX_1*((o_c69*o_c69) + (o_c73*o_c73) + (o_c75*o_c75)) + (1.0/2.0)*m_dry*((o_c41*o_c41) + (o_c42*o_c42) + (o_c43*o_c43)) + (1.0/2.0)*o_c38*omega_SN_S_x + (1.0/2.0)*o_c39*omega_SN_S_y + (1.0/2.0)*o_c40*omega_SN_S_z;
-        y[5] = -g_S_x*o_c15 - g_S_y*o_c25 - g_S_z*o_c33 - o_c0*(r_SN_N_x*(C_NS_00*g_S_x + C_NS_01*g_S_y + C_NS_02*g_S_z) + r_SN_N_y*(C_NS_10*g_S_x + C_NS_11*g_S_y + C_NS_12*g_S_z) + r_SN_N_z*(C_NS_20*g_S_x + C_NS_21*g_S_y + C_NS_22*g_S_z));
-        y[6] = C_NS_00*o_c77 + C_NS_01*o_c76 + C_NS_02*o_c78;
-        y[7] = C_NS_10*o_c77 + C_NS_11*o_c76 + C_NS_12*o_c78;
-        y[8] = C_NS_20*o_c77 + C_NS_21*o_c76 + C_NS_22*o_c78;
-        y[9] = C_NS_00*o_c93 + C_NS_01*o_c102 + C_NS_02*o_c101;
-        y[10] = C_NS_10*o_c93 + C_NS_11*o_c102 + C_NS_12*o_c101;
-        y[11] = C_NS_20*o_c93 + C_NS_21*o_c102 + C_NS_22*o_c101;
-        y[12] = o_c103;
-        y[13] = dv_SN_S_y - g_S_y - omega_SN_S_x*v_SN_S_z + omega_SN_S_z*v_SN_S_x;
-        y[14] = dv_SN_S_z - g_S_z + omega_SN_S_x*v_SN_S_y - omega_SN_S_y*v_SN_S_x;
-        y[15] = domega_SN_S_x;
-        y[16] = domega_SN_S_y;
-        y[17] = domega_SN_S_z;
-        y[18] = domega_SN_S_y*rT_LH2_z - domega_SN_S_z*rT_LH2_y + o_c103 + omega_SN_S_y*(o_c50 - omega_SN_S_y*rT_LH2_x) - omega_SN_S_z*(-o_c52 + omega_SN_S_z*rT_LH2_x);
-        y[19] = domega_SN_S_y*rT_LOX_z - domega_SN_S_z*rT_LOX_y + o_c103 + omega_SN_S_y*(o_c55 - omega_SN_S_y*rT_LOX_x) - omega_SN_S_z*(-o_c57 + omega_SN_S_z*rT_LOX_x);
-        y[20] = domega_SN_S_y*rT_H2O2_z - domega_SN_S_z*rT_H2O2_y + o_c103 + omega_SN_S_y*(o_c45 - omega_SN_S_y*rT_H2O2_x) - omega_SN_S_z*(-o_c47 + omega_SN_S_z*rT_H2O2_x);
-        y[21] = theta_y_LH2_1;
-        y[22] = theta_z_LH2_1;
-        y[23] = o_c9;
-        y[24] = o_c20;
-        y[25] = o_c29;
-        y[26] = o_c64;
-        y[27] = -o_c60;
-        y[28] = o_c66;
-        y[29] = theta_y_LOX_1;
-        y[30] = theta_z_LOX_1;
-        y[31] = o_c14;
-        y[32] = o_c24;
-        y[33] = o_c32;
-        y[34] = o_c72;
-        y[35] = -o_c68;
-        y[36] = o_c74;
+    double kin[7], udot[CALLISTO_LIKE_N_SPEEDS];
+    double hub[19], head[9], in[41], out[27], sums[11];
+    const int status = speeds_dot(x, u, p, kin, udot);
+    int i, k, m;
+    hub_terms(x, u, hub, head);
+    dry_inputs(p, head, in);
+    k_rigid_out(in, sums);
+    for (k = 0; k < NT; ++k) {
+        tank_inputs(TANKS + k, p, head, in);
+        k_rigid_out(in, out);
+        for (i = 0; i < 11; ++i) {
+            sums[i] += out[i];
+        }
+    }
+    for (m = 0; m < NM; ++m) {
+        double *bob = y + 18 + NT + 8 * m;  /* angles, r_bob_S, v_bob_S */
+        mode_inputs(m, x, u, p, head, in);
+        k_pend_out(in, out);
+        for (i = 0; i < 11; ++i) {
+            sums[i] += out[i];
+        }
+        bob[0] = x[13 + 2 * m];
+        bob[1] = x[14 + 2 * m];
+        for (i = 0; i < 3; ++i) {
+            bob[2 + i] = in[12 + i];
+            bob[5 + i] = in[21 + i];
+        }
+    }
+    for (i = 0; i < 11; ++i) {
+        in[i] = sums[i];
+    }
+    for (i = 0; i < 3; ++i) {
+        in[11 + i] = x[i];
+        in[20 + i] = u[6 + i];
+    }
+    for (i = 0; i < 9; ++i) {
+        in[14 + i + (i >= 6 ? 3 : 0)] = head[i];  /* v, w, (g_N), g_S */
+        in[26 + i] = hub[10 + i];
+    }
+    for (i = 0; i < 6; ++i) {
+        in[35 + i] = udot[i];
+    }
+    k_out_hub(in, y);
+    for (k = 0; k < NT; ++k) {
+        for (i = 0; i < 3; ++i) {
+            in[i] = y[12 + i];
+            in[3 + i] = y[15 + i];
+            in[6 + i] = x[10 + i];
+            in[9 + i] = TANKS[k].r[i];
+            in[12 + i] = TANKS[k].C[3 * i];
+        }
+        k_out_tank(in, y + 18 + k);
     }
     return status;
 }

@@ -351,859 +351,802 @@ const double three_tank_initial_state[THREE_TANK_NX] = {
     0.0,
 };
 
-/*
- * Mass-matrix blocks, forcing and kinematics. blk layout: hub block A (36, row major),
- * hub-pendulum blocks B_j (12 each, 6x2 row major), pendulum blocks D_j (4 each),
- * hub forcing (6), pendulum forcing (2 each), kinematics r_dot_N (3) and q_dot (4).
- */
-static void blocks(const double *x, const double *u, const double *p, double *blk)
+/* Kernel hub (generator/bodies.py): the same code for every vehicle. */
+static void k_hub(const double *in, double *out)
 {
-    const double C_ST_ox_00 = 0.9848077530122082;
-    const double C_ST_ox_01 = -0.17364817766693033;
-    const double C_ST_ox_02 = 0.0;
-    const double C_ST_ox_10 = 0.17364817766693036;
-    const double C_ST_ox_11 = 0.9848077530122082;
-    const double C_ST_ox_12 = 0.0;
-    const double C_ST_ox_20 = 0.0;
-    const double C_ST_ox_21 = 0.0;
-    const double C_ST_ox_22 = 1.0000000000000004;
-    const double rT_fuel_x = 0.4;
-    const double rT_fuel_y = 0.6;
-    const double rT_fuel_z = 0.0;
-    const double rT_hyd_x = 0.6;
-    const double rT_hyd_y = 0.0;
-    const double rT_hyd_z = -0.6;
-    const double rT_ox_x = 0.4;
-    const double rT_ox_y = -0.6;
-    const double rT_ox_z = 0.0;
-    const double m_dry = p[0];
-    const double r_DS_S_x = p[1];
-    const double r_DS_S_y = p[2];
-    const double r_DS_S_z = p[3];
-    const double I_dry_xx = p[4];
-    const double I_dry_yy = p[5];
-    const double I_dry_zz = p[6];
-    const double I_dry_xy = p[7];
-    const double I_dry_xz = p[8];
-    const double I_dry_yz = p[9];
-    const double dr_DS_S_x = p[10];
-    const double dr_DS_S_y = p[11];
-    const double dr_DS_S_z = p[12];
-    const double ddr_DS_S_x = p[13];
-    const double ddr_DS_S_y = p[14];
-    const double ddr_DS_S_z = p[15];
-    const double m0_fuel = p[16];
-    const double h0_fuel = p[17];
-    const double I0_xx_fuel = p[18];
-    const double I0_yy_fuel = p[19];
-    const double I0_zz_fuel = p[20];
-    const double dh0_fuel = p[21];
-    const double ddh0_fuel = p[22];
-    const double m_fuel_1 = p[23];
-    const double l_fuel_1 = p[24];
-    const double h_fuel_1 = p[25];
-    const double dl_fuel_1 = p[26];
-    const double ddl_fuel_1 = p[27];
-    const double dh_fuel_1 = p[28];
-    const double ddh_fuel_1 = p[29];
-    const double m0_ox = p[30];
-    const double h0_ox = p[31];
-    const double I0_xx_ox = p[32];
-    const double I0_yy_ox = p[33];
-    const double I0_zz_ox = p[34];
-    const double dh0_ox = p[35];
-    const double ddh0_ox = p[36];
-    const double m_ox_1 = p[37];
-    const double l_ox_1 = p[38];
-    const double h_ox_1 = p[39];
-    const double dl_ox_1 = p[40];
-    const double ddl_ox_1 = p[41];
-    const double dh_ox_1 = p[42];
-    const double ddh_ox_1 = p[43];
-    const double m_ox_2 = p[44];
-    const double l_ox_2 = p[45];
-    const double h_ox_2 = p[46];
-    const double dl_ox_2 = p[47];
-    const double ddl_ox_2 = p[48];
-    const double dh_ox_2 = p[49];
-    const double ddh_ox_2 = p[50];
-    const double m0_hyd = p[51];
-    const double h0_hyd = p[52];
-    const double I0_xx_hyd = p[53];
-    const double I0_yy_hyd = p[54];
-    const double I0_zz_hyd = p[55];
-    const double dh0_hyd = p[56];
-    const double ddh0_hyd = p[57];
-    const double m_hyd_1 = p[58];
-    const double l_hyd_1 = p[59];
-    const double h_hyd_1 = p[60];
-    const double dl_hyd_1 = p[61];
-    const double ddl_hyd_1 = p[62];
-    const double dh_hyd_1 = p[63];
-    const double ddh_hyd_1 = p[64];
-    const double m_hyd_2 = p[65];
-    const double l_hyd_2 = p[66];
-    const double h_hyd_2 = p[67];
-    const double dl_hyd_2 = p[68];
-    const double ddl_hyd_2 = p[69];
-    const double dh_hyd_2 = p[70];
-    const double ddh_hyd_2 = p[71];
-    const double m_hyd_3 = p[72];
-    const double l_hyd_3 = p[73];
-    const double h_hyd_3 = p[74];
-    const double dl_hyd_3 = p[75];
-    const double ddl_hyd_3 = p[76];
-    const double dh_hyd_3 = p[77];
-    const double ddh_hyd_3 = p[78];
-    const double F_S_x = u[0];
-    const double F_S_y = u[1];
-    const double F_S_z = u[2];
-    const double T_S_x = u[3];
-    const double T_S_y = u[4];
-    const double T_S_z = u[5];
-    const double g_N_x = u[6];
-    const double g_N_y = u[7];
-    const double g_N_z = u[8];
-    const double tau_y_fuel_1 = u[9];
-    const double tau_z_fuel_1 = u[10];
-    const double tau_y_ox_1 = u[11];
-    const double tau_z_ox_1 = u[12];
-    const double tau_y_ox_2 = u[13];
-    const double tau_z_ox_2 = u[14];
-    const double tau_y_hyd_1 = u[15];
-    const double tau_z_hyd_1 = u[16];
-    const double tau_y_hyd_2 = u[17];
-    const double tau_z_hyd_2 = u[18];
-    const double tau_y_hyd_3 = u[19];
-    const double tau_z_hyd_3 = u[20];
-    const double q_SN_0 = x[3];
-    const double q_SN_1 = x[4];
-    const double q_SN_2 = x[5];
-    const double q_SN_3 = x[6];
-    const double v_SN_S_x = x[7];
-    const double v_SN_S_y = x[8];
-    const double v_SN_S_z = x[9];
-    const double omega_SN_S_x = x[10];
-    const double omega_SN_S_y = x[11];
-    const double omega_SN_S_z = x[12];
-    const double theta_y_fuel_1 = x[13];
-    const double theta_z_fuel_1 = x[14];
-    const double theta_y_ox_1 = x[15];
-    const double theta_z_ox_1 = x[16];
-    const double theta_y_ox_2 = x[17];
-    const double theta_z_ox_2 = x[18];
-    const double theta_y_hyd_1 = x[19];
-    const double theta_z_hyd_1 = x[20];
-    const double theta_y_hyd_2 = x[21];
-    const double theta_z_hyd_2 = x[22];
-    const double theta_y_hyd_3 = x[23];
-    const double theta_z_hyd_3 = x[24];
-    const double dtheta_y_fuel_1 = x[25];
-    const double dtheta_z_fuel_1 = x[26];
-    const double dtheta_y_ox_1 = x[27];
-    const double dtheta_z_ox_1 = x[28];
-    const double dtheta_y_ox_2 = x[29];
-    const double dtheta_z_ox_2 = x[30];
-    const double dtheta_y_hyd_1 = x[31];
-    const double dtheta_z_hyd_1 = x[32];
-    const double dtheta_y_hyd_2 = x[33];
-    const double dtheta_z_hyd_2 = x[34];
-    const double dtheta_y_hyd_3 = x[35];
-    const double dtheta_z_hyd_3 = x[36];
-    const double qn0 = q_SN_0/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-    const double qn1 = q_SN_1/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-    const double qn2 = q_SN_2/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-    const double qn3 = q_SN_3/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-    const double C_NS_00 = -2*(qn2*qn2) - 2*(qn3*qn3) + 1;
-    const double C_NS_01 = -2*qn0*qn3 + 2*qn1*qn2;
-    const double C_NS_02 = 2*qn0*qn2 + 2*qn1*qn3;
-    const double C_NS_10 = 2*qn0*qn3 + 2*qn1*qn2;
-    const double C_NS_11 = -2*(qn1*qn1) - 2*(qn3*qn3) + 1;
-    const double C_NS_12 = -2*qn0*qn1 + 2*qn2*qn3;
-    const double C_NS_20 = -2*qn0*qn2 + 2*qn1*qn3;
-    const double C_NS_21 = 2*qn0*qn1 + 2*qn2*qn3;
-    const double C_NS_22 = -2*(qn1*qn1) - 2*(qn2*qn2) + 1;
-    const double g_S_x = C_NS_00*g_N_x + C_NS_10*g_N_y + C_NS_20*g_N_z;
-    const double g_S_y = C_NS_01*g_N_x + C_NS_11*g_N_y + C_NS_21*g_N_z;
-    const double g_S_z = C_NS_02*g_N_x + C_NS_12*g_N_y + C_NS_22*g_N_z;
-    const double b_c0 = m0_fuel + m0_hyd + m0_ox + m_dry + m_fuel_1 + m_hyd_1 + m_hyd_2 + m_hyd_3 + m_ox_1 + m_ox_2;
-    const double b_c1 = m0_fuel*rT_fuel_z;
-    const double b_c2 = m0_hyd*rT_hyd_z;
-    const double b_c3 = m_dry*r_DS_S_z;
-    const double b_c4 = C_ST_ox_20*h0_ox + rT_ox_z;
-    const double b_c5 = b_c4*m0_ox;
-    const double b_c6 = sin(theta_y_fuel_1);
-    const double b_c7 = cos(theta_z_fuel_1);
-    const double b_c8 = b_c7*l_fuel_1;
-    const double b_c9 = b_c6*b_c8;
-    const double b_c10 = b_c9 + rT_fuel_z;
-    const double b_c11 = b_c10*m_fuel_1;
-    const double b_c12 = sin(theta_y_hyd_1);
-    const double b_c13 = cos(theta_z_hyd_1);
-    const double b_c14 = b_c13*l_hyd_1;
-    const double b_c15 = b_c12*b_c14;
-    const double b_c16 = b_c15 + rT_hyd_z;
-    const double b_c17 = b_c16*m_hyd_1;
-    const double b_c18 = sin(theta_y_hyd_2);
-    const double b_c19 = cos(theta_z_hyd_2);
-    const double b_c20 = b_c19*l_hyd_2;
-    const double b_c21 = b_c18*b_c20;
-    const double b_c22 = b_c21 + rT_hyd_z;
-    const double b_c23 = b_c22*m_hyd_2;
-    const double b_c24 = sin(theta_y_hyd_3);
-    const double b_c25 = cos(theta_z_hyd_3);
-    const double b_c26 = b_c25*l_hyd_3;
-    const double b_c27 = b_c24*b_c26;
-    const double b_c28 = b_c27 + rT_hyd_z;
-    const double b_c29 = b_c28*m_hyd_3;
-    const double b_c30 = sin(theta_z_ox_1);
-    const double b_c31 = C_ST_ox_21*b_c30;
-    const double b_c32 = cos(theta_z_ox_1);
-    const double b_c33 = cos(theta_y_ox_1);
-    const double b_c34 = b_c32*b_c33;
-    const double b_c35 = C_ST_ox_20*b_c34;
-    const double b_c36 = sin(theta_y_ox_1);
-    const double b_c37 = b_c32*b_c36;
-    const double b_c38 = C_ST_ox_22*b_c37;
-    const double b_c39 = b_c31 + b_c35 - b_c38;
-    const double b_c40 = C_ST_ox_20*h_ox_1 - b_c39*l_ox_1 + rT_ox_z;
-    const double b_c41 = b_c40*m_ox_1;
-    const double b_c42 = sin(theta_z_ox_2);
-    const double b_c43 = C_ST_ox_21*b_c42;
-    const double b_c44 = cos(theta_z_ox_2);
-    const double b_c45 = cos(theta_y_ox_2);
-    const double b_c46 = b_c44*b_c45;
-    const double b_c47 = C_ST_ox_20*b_c46;
-    const double b_c48 = sin(theta_y_ox_2);
-    const double b_c49 = b_c44*b_c48;
-    const double b_c50 = C_ST_ox_22*b_c49;
-    const double b_c51 = b_c43 + b_c47 - b_c50;
-    const double b_c52 = C_ST_ox_20*h_ox_2 - b_c51*l_ox_2 + rT_ox_z;
-    const double b_c53 = b_c52*m_ox_2;
-    const double b_c54 = b_c1 + b_c11 + b_c17 + b_c2 + b_c23 + b_c29 + b_c3 + b_c41 + b_c5 + b_c53;
-    const double b_c55 = m0_fuel*rT_fuel_y;
-    const double b_c56 = m0_hyd*rT_hyd_y;
-    const double b_c57 = m_dry*r_DS_S_y;
-    const double b_c58 = C_ST_ox_10*h0_ox + rT_ox_y;
-    const double b_c59 = b_c58*m0_ox;
-    const double b_c60 = sin(theta_z_fuel_1);
-    const double b_c61 = b_c60*l_fuel_1;
-    const double b_c62 = b_c61 - rT_fuel_y;
-    const double b_c63 = -b_c62;
-    const double b_c64 = b_c63*m_fuel_1;
-    const double b_c65 = -rT_hyd_y;
-    const double b_c66 = sin(theta_z_hyd_1);
-    const double b_c67 = b_c66*l_hyd_1;
-    const double b_c68 = b_c65 + b_c67;
-    const double b_c69 = -b_c68;
-    const double b_c70 = b_c69*m_hyd_1;
-    const double b_c71 = sin(theta_z_hyd_2);
-    const double b_c72 = b_c71*l_hyd_2;
-    const double b_c73 = b_c65 + b_c72;
-    const double b_c74 = -b_c73;
-    const double b_c75 = b_c74*m_hyd_2;
-    const double b_c76 = sin(theta_z_hyd_3);
-    const double b_c77 = b_c76*l_hyd_3;
-    const double b_c78 = b_c65 + b_c77;
-    const double b_c79 = -b_c78;
-    const double b_c80 = b_c79*m_hyd_3;
-    const double b_c81 = C_ST_ox_11*b_c30;
-    const double b_c82 = C_ST_ox_10*b_c34;
-    const double b_c83 = C_ST_ox_12*b_c37;
-    const double b_c84 = b_c81 + b_c82 - b_c83;
-    const double b_c85 = C_ST_ox_10*h_ox_1 - b_c84*l_ox_1 + rT_ox_y;
-    const double b_c86 = b_c85*m_ox_1;
-    const double b_c87 = C_ST_ox_11*b_c42;
-    const double b_c88 = C_ST_ox_10*b_c46;
-    const double b_c89 = C_ST_ox_12*b_c49;
-    const double b_c90 = b_c87 + b_c88 - b_c89;
-    const double b_c91 = C_ST_ox_10*h_ox_2 - b_c90*l_ox_2 + rT_ox_y;
-    const double b_c92 = b_c91*m_ox_2;
-    const double b_c93 = b_c55 + b_c56 + b_c57 + b_c59 + b_c64 + b_c70 + b_c75 + b_c80 + b_c86 + b_c92;
-    const double b_c94 = m_dry*r_DS_S_x;
-    const double b_c95 = h0_fuel + rT_fuel_x;
-    const double b_c96 = b_c95*m0_fuel;
-    const double b_c97 = h0_hyd + rT_hyd_x;
-    const double b_c98 = b_c97*m0_hyd;
-    const double b_c99 = C_ST_ox_00*h0_ox + rT_ox_x;
-    const double b_c100 = b_c99*m0_ox;
-    const double b_c101 = cos(theta_y_fuel_1);
-    const double b_c102 = b_c101*b_c8;
-    const double b_c103 = -b_c102 + h_fuel_1 + rT_fuel_x;
-    const double b_c104 = b_c103*m_fuel_1;
-    const double b_c105 = cos(theta_y_hyd_1);
-    const double b_c106 = b_c105*b_c14;
-    const double b_c107 = -b_c106 + h_hyd_1 + rT_hyd_x;
-    const double b_c108 = b_c107*m_hyd_1;
-    const double b_c109 = cos(theta_y_hyd_2);
-    const double b_c110 = b_c109*b_c20;
-    const double b_c111 = -b_c110 + h_hyd_2 + rT_hyd_x;
-    const double b_c112 = b_c111*m_hyd_2;
-    const double b_c113 = cos(theta_y_hyd_3);
-    const double b_c114 = b_c113*b_c26;
-    const double b_c115 = -b_c114 + h_hyd_3 + rT_hyd_x;
-    const double b_c116 = b_c115*m_hyd_3;
-    const double b_c117 = C_ST_ox_01*b_c30;
-    const double b_c118 = C_ST_ox_00*b_c34;
-    const double b_c119 = C_ST_ox_02*b_c37;
-    const double b_c120 = b_c117 + b_c118 - b_c119;
-    const double b_c121 = C_ST_ox_00*h_ox_1 - b_c120*l_ox_1 + rT_ox_x;
-    const double b_c122 = b_c121*m_ox_1;
-    const double b_c123 = C_ST_ox_01*b_c42;
-    const double b_c124 = C_ST_ox_00*b_c46;
-    const double b_c125 = C_ST_ox_02*b_c49;
-    const double b_c126 = b_c123 + b_c124 - b_c125;
-    const double b_c127 = C_ST_ox_00*h_ox_2 - b_c126*l_ox_2 + rT_ox_x;
-    const double b_c128 = b_c127*m_ox_2;
-    const double b_c129 = b_c100 + b_c104 + b_c108 + b_c112 + b_c116 + b_c122 + b_c128 + b_c94 + b_c96 + b_c98;
-    const double b_c130 = -b_c4;
-    const double b_c131 = -b_c10;
-    const double b_c132 = -b_c16;
-    const double b_c133 = -b_c22;
-    const double b_c134 = -b_c28;
-    const double b_c135 = -b_c40;
-    const double b_c136 = -b_c52;
-    const double b_c137 = (rT_fuel_y*rT_fuel_y);
-    const double b_c138 = (rT_fuel_z*rT_fuel_z);
-    const double b_c139 = (rT_hyd_y*rT_hyd_y);
-    const double b_c140 = (rT_hyd_z*rT_hyd_z);
-    const double b_c141 = (r_DS_S_y*r_DS_S_y);
-    const double b_c142 = (r_DS_S_z*r_DS_S_z);
-    const double b_c143 = (C_ST_ox_00*C_ST_ox_00)*I0_xx_ox + (C_ST_ox_01*C_ST_ox_01)*I0_yy_ox + (C_ST_ox_02*C_ST_ox_02)*I0_zz_ox;
-    const double b_c144 = b_c57*r_DS_S_x;
-    const double b_c145 = b_c1*b_c95;
-    const double b_c146 = b_c2*b_c97;
-    const double b_c147 = b_c3*r_DS_S_x;
-    const double b_c148 = C_ST_ox_00*I0_xx_ox;
-    const double b_c149 = C_ST_ox_01*I0_yy_ox;
-    const double b_c150 = C_ST_ox_02*I0_zz_ox;
-    const double b_c151 = C_ST_ox_20*b_c148 + C_ST_ox_21*b_c149 + C_ST_ox_22*b_c150;
-    const double b_c152 = -b_c95;
-    const double b_c153 = -b_c97;
-    const double b_c154 = -b_c99;
-    const double b_c155 = -b_c103;
-    const double b_c156 = -b_c107;
-    const double b_c157 = -b_c111;
-    const double b_c158 = -b_c115;
-    const double b_c159 = -b_c121;
-    const double b_c160 = -b_c127;
-    const double b_c161 = C_ST_ox_10*b_c148 + C_ST_ox_11*b_c149 + C_ST_ox_12*b_c150;
-    const double b_c162 = (r_DS_S_x*r_DS_S_x);
-    const double b_c163 = (C_ST_ox_10*C_ST_ox_10)*I0_xx_ox + (C_ST_ox_11*C_ST_ox_11)*I0_yy_ox + (C_ST_ox_12*C_ST_ox_12)*I0_zz_ox;
-    const double b_c164 = b_c1*rT_fuel_y;
-    const double b_c165 = b_c2*rT_hyd_y;
-    const double b_c166 = b_c3*r_DS_S_y;
-    const double b_c167 = -b_c58;
-    const double b_c168 = b_c62*m_fuel_1;
-    const double b_c169 = b_c68*m_hyd_1;
-    const double b_c170 = b_c73*m_hyd_2;
-    const double b_c171 = b_c78*m_hyd_3;
-    const double b_c172 = -b_c85;
-    const double b_c173 = -b_c91;
-    const double b_c174 = C_ST_ox_10*C_ST_ox_20*I0_xx_ox + C_ST_ox_11*C_ST_ox_21*I0_yy_ox + C_ST_ox_12*C_ST_ox_22*I0_zz_ox;
-    const double b_c175 = (C_ST_ox_20*C_ST_ox_20)*I0_xx_ox + (C_ST_ox_21*C_ST_ox_21)*I0_yy_ox + (C_ST_ox_22*C_ST_ox_22)*I0_zz_ox;
-    const double b_c176 = b_c61*m_fuel_1;
-    const double b_c177 = b_c6*b_c61;
-    const double b_c178 = b_c101*b_c61;
-    const double b_c179 = C_ST_ox_00*b_c37;
-    const double b_c180 = C_ST_ox_02*b_c34;
-    const double b_c181 = -b_c179 - b_c180;
-    const double b_c182 = l_ox_1*m_ox_1;
-    const double b_c183 = b_c30*b_c36;
-    const double b_c184 = b_c30*b_c33;
-    const double b_c185 = C_ST_ox_00*b_c184;
-    const double b_c186 = C_ST_ox_01*b_c32 + C_ST_ox_02*b_c183 - b_c185;
-    const double b_c187 = C_ST_ox_10*b_c37;
-    const double b_c188 = C_ST_ox_12*b_c34;
-    const double b_c189 = -b_c187 - b_c188;
-    const double b_c190 = C_ST_ox_10*b_c184;
-    const double b_c191 = C_ST_ox_11*b_c32 + C_ST_ox_12*b_c183 - b_c190;
-    const double b_c192 = C_ST_ox_20*b_c37;
-    const double b_c193 = C_ST_ox_22*b_c34;
-    const double b_c194 = -b_c192 - b_c193;
-    const double b_c195 = C_ST_ox_20*b_c184;
-    const double b_c196 = C_ST_ox_21*b_c32 + C_ST_ox_22*b_c183 - b_c195;
-    const double b_c197 = b_c85*l_ox_1;
-    const double b_c198 = b_c135*l_ox_1;
-    const double b_c199 = b_c40*l_ox_1;
-    const double b_c200 = b_c159*l_ox_1;
-    const double b_c201 = b_c121*l_ox_1;
-    const double b_c202 = b_c172*l_ox_1;
-    const double b_c203 = C_ST_ox_00*b_c49;
-    const double b_c204 = C_ST_ox_02*b_c46;
-    const double b_c205 = -b_c203 - b_c204;
-    const double b_c206 = l_ox_2*m_ox_2;
-    const double b_c207 = b_c42*b_c48;
-    const double b_c208 = b_c42*b_c45;
-    const double b_c209 = C_ST_ox_00*b_c208;
-    const double b_c210 = C_ST_ox_01*b_c44 + C_ST_ox_02*b_c207 - b_c209;
-    const double b_c211 = C_ST_ox_10*b_c49;
-    const double b_c212 = C_ST_ox_12*b_c46;
-    const double b_c213 = -b_c211 - b_c212;
-    const double b_c214 = C_ST_ox_10*b_c208;
-    const double b_c215 = C_ST_ox_11*b_c44 + C_ST_ox_12*b_c207 - b_c214;
-    const double b_c216 = C_ST_ox_20*b_c49;
-    const double b_c217 = C_ST_ox_22*b_c46;
-    const double b_c218 = -b_c216 - b_c217;
-    const double b_c219 = C_ST_ox_20*b_c208;
-    const double b_c220 = C_ST_ox_21*b_c44 + C_ST_ox_22*b_c207 - b_c219;
-    const double b_c221 = b_c91*l_ox_2;
-    const double b_c222 = b_c136*l_ox_2;
-    const double b_c223 = b_c52*l_ox_2;
-    const double b_c224 = b_c160*l_ox_2;
-    const double b_c225 = b_c127*l_ox_2;
-    const double b_c226 = b_c173*l_ox_2;
-    const double b_c227 = b_c67*m_hyd_1;
-    const double b_c228 = b_c12*b_c67;
-    const double b_c229 = b_c105*b_c67;
-    const double b_c230 = b_c72*m_hyd_2;
-    const double b_c231 = b_c18*b_c72;
-    const double b_c232 = b_c109*b_c72;
-    const double b_c233 = b_c77*m_hyd_3;
-    const double b_c234 = b_c24*b_c77;
-    const double b_c235 = b_c113*b_c77;
-    const double b_c236 = (b_c6*b_c6);
-    const double b_c237 = (l_fuel_1*l_fuel_1);
-    const double b_c238 = b_c237*(b_c7*b_c7);
-    const double b_c239 = (b_c101*b_c101);
-    const double b_c240 = b_c237*(b_c60*b_c60);
-    const double b_c241 = (l_ox_1*l_ox_1);
-    const double b_c242 = m_ox_1*(b_c181*b_c186*b_c241 + b_c189*b_c191*b_c241 + b_c194*b_c196*b_c241);
-    const double b_c243 = (l_ox_2*l_ox_2);
-    const double b_c244 = m_ox_2*(b_c205*b_c210*b_c243 + b_c213*b_c215*b_c243 + b_c218*b_c220*b_c243);
-    const double b_c245 = (b_c12*b_c12);
-    const double b_c246 = (l_hyd_1*l_hyd_1);
-    const double b_c247 = (b_c13*b_c13)*b_c246;
-    const double b_c248 = (b_c105*b_c105);
-    const double b_c249 = b_c246*(b_c66*b_c66);
-    const double b_c250 = (b_c18*b_c18);
-    const double b_c251 = (l_hyd_2*l_hyd_2);
-    const double b_c252 = (b_c19*b_c19)*b_c251;
-    const double b_c253 = (b_c109*b_c109);
-    const double b_c254 = b_c251*(b_c71*b_c71);
-    const double b_c255 = (b_c24*b_c24);
-    const double b_c256 = (l_hyd_3*l_hyd_3);
-    const double b_c257 = (b_c25*b_c25)*b_c256;
-    const double b_c258 = (b_c113*b_c113);
-    const double b_c259 = b_c256*(b_c76*b_c76);
-    const double b_c260 = g_S_x*m_fuel_1;
-    const double b_c261 = g_S_x*m_hyd_1;
-    const double b_c262 = g_S_x*m_hyd_2;
-    const double b_c263 = g_S_x*m_hyd_3;
-    const double b_c264 = g_S_x*m_ox_1;
-    const double b_c265 = g_S_x*m_ox_2;
-    const double b_c266 = -b_c95*omega_SN_S_y + omega_SN_S_x*rT_fuel_y + v_SN_S_z;
-    const double b_c267 = b_c95*omega_SN_S_z - omega_SN_S_x*rT_fuel_z + v_SN_S_y;
-    const double b_c268 = b_c266*omega_SN_S_y - b_c267*omega_SN_S_z + ddh0_fuel;
-    const double b_c269 = -b_c97*omega_SN_S_y + omega_SN_S_x*rT_hyd_y + v_SN_S_z;
-    const double b_c270 = b_c97*omega_SN_S_z - omega_SN_S_x*rT_hyd_z + v_SN_S_y;
-    const double b_c271 = b_c269*omega_SN_S_y - b_c270*omega_SN_S_z + ddh0_hyd;
-    const double b_c272 = dr_DS_S_z + omega_SN_S_x*r_DS_S_y - omega_SN_S_y*r_DS_S_x + v_SN_S_z;
-    const double b_c273 = dr_DS_S_y - omega_SN_S_x*r_DS_S_z + omega_SN_S_z*r_DS_S_x + v_SN_S_y;
-    const double b_c274 = b_c272*omega_SN_S_y - b_c273*omega_SN_S_z + ddr_DS_S_x - dr_DS_S_y*omega_SN_S_z + dr_DS_S_z*omega_SN_S_y;
-    const double b_c275 = C_ST_ox_20*dh0_ox;
-    const double b_c276 = C_ST_ox_10*dh0_ox;
-    const double b_c277 = b_c275 + b_c58*omega_SN_S_x - b_c99*omega_SN_S_y + v_SN_S_z;
-    const double b_c278 = b_c276 - b_c4*omega_SN_S_x + b_c99*omega_SN_S_z + v_SN_S_y;
-    const double b_c279 = C_ST_ox_00*ddh0_ox + b_c275*omega_SN_S_y - b_c276*omega_SN_S_z + b_c277*omega_SN_S_y - b_c278*omega_SN_S_z;
-    const double b_c280 = b_c7*dl_fuel_1;
-    const double b_c281 = b_c280*b_c6;
-    const double b_c282 = 2*dtheta_y_fuel_1;
-    const double b_c283 = b_c60*dl_fuel_1;
-    const double b_c284 = 2*dtheta_z_fuel_1;
-    const double b_c285 = b_c283*b_c284;
-    const double b_c286 = (dtheta_y_fuel_1*dtheta_y_fuel_1);
-    const double b_c287 = (dtheta_z_fuel_1*dtheta_z_fuel_1);
-    const double b_c288 = b_c177*dtheta_z_fuel_1;
-    const double b_c289 = b_c283 + b_c8*dtheta_z_fuel_1;
-    const double b_c290 = -b_c289;
-    const double b_c291 = b_c102*dtheta_y_fuel_1 + b_c281 - b_c288;
-    const double b_c292 = -v_SN_S_y;
-    const double b_c293 = -b_c10*omega_SN_S_x + b_c103*omega_SN_S_z - b_c289 - b_c292;
-    const double b_c294 = -b_c103*omega_SN_S_y + b_c291 + b_c63*omega_SN_S_x + v_SN_S_z;
-    const double b_c295 = b_c101*b_c285 - b_c101*b_c7*ddl_fuel_1 + b_c102*b_c286 + b_c102*b_c287 + b_c281*b_c282 - b_c282*b_c288 - b_c290*omega_SN_S_z + b_c291*omega_SN_S_y - b_c293*omega_SN_S_z + b_c294*omega_SN_S_y + ddh_fuel_1;
-    const double b_c296 = b_c295*m_fuel_1;
-    const double b_c297 = b_c13*dl_hyd_1;
-    const double b_c298 = b_c12*b_c297;
-    const double b_c299 = 2*dtheta_y_hyd_1;
-    const double b_c300 = b_c66*dl_hyd_1;
-    const double b_c301 = 2*dtheta_z_hyd_1;
-    const double b_c302 = b_c300*b_c301;
-    const double b_c303 = (dtheta_y_hyd_1*dtheta_y_hyd_1);
-    const double b_c304 = (dtheta_z_hyd_1*dtheta_z_hyd_1);
-    const double b_c305 = b_c228*dtheta_z_hyd_1;
-    const double b_c306 = b_c14*dtheta_z_hyd_1 + b_c300;
-    const double b_c307 = -b_c306;
-    const double b_c308 = b_c106*dtheta_y_hyd_1 + b_c298 - b_c305;
-    const double b_c309 = b_c107*omega_SN_S_z - b_c16*omega_SN_S_x - b_c292 - b_c306;
-    const double b_c310 = -b_c107*omega_SN_S_y + b_c308 + b_c69*omega_SN_S_x + v_SN_S_z;
-    const double b_c311 = -b_c105*b_c13*ddl_hyd_1 + b_c105*b_c302 + b_c106*b_c303 + b_c106*b_c304 + b_c298*b_c299 - b_c299*b_c305 - b_c307*omega_SN_S_z + b_c308*omega_SN_S_y - b_c309*omega_SN_S_z + b_c310*omega_SN_S_y + ddh_hyd_1;
-    const double b_c312 = b_c311*m_hyd_1;
-    const double b_c313 = b_c19*dl_hyd_2;
-    const double b_c314 = b_c18*b_c313;
-    const double b_c315 = 2*dtheta_y_hyd_2;
-    const double b_c316 = b_c71*dl_hyd_2;
-    const double b_c317 = 2*dtheta_z_hyd_2;
-    const double b_c318 = b_c316*b_c317;
-    const double b_c319 = (dtheta_y_hyd_2*dtheta_y_hyd_2);
-    const double b_c320 = (dtheta_z_hyd_2*dtheta_z_hyd_2);
-    const double b_c321 = b_c231*dtheta_z_hyd_2;
-    const double b_c322 = b_c20*dtheta_z_hyd_2 + b_c316;
-    const double b_c323 = -b_c322;
-    const double b_c324 = b_c110*dtheta_y_hyd_2 + b_c314 - b_c321;
-    const double b_c325 = b_c111*omega_SN_S_z - b_c22*omega_SN_S_x - b_c292 - b_c322;
-    const double b_c326 = -b_c111*omega_SN_S_y + b_c324 + b_c74*omega_SN_S_x + v_SN_S_z;
-    const double b_c327 = -b_c109*b_c19*ddl_hyd_2 + b_c109*b_c318 + b_c110*b_c319 + b_c110*b_c320 + b_c314*b_c315 - b_c315*b_c321 - b_c323*omega_SN_S_z + b_c324*omega_SN_S_y - b_c325*omega_SN_S_z + b_c326*omega_SN_S_y + ddh_hyd_2;
-    const double b_c328 = b_c327*m_hyd_2;
-    const double b_c329 = b_c25*dl_hyd_3;
-    const double b_c330 = b_c24*b_c329;
-    const double b_c331 = 2*dtheta_y_hyd_3;
-    const double b_c332 = b_c76*dl_hyd_3;
-    const double b_c333 = 2*dtheta_z_hyd_3;
-    const double b_c334 = b_c332*b_c333;
-    const double b_c335 = (dtheta_y_hyd_3*dtheta_y_hyd_3);
-    const double b_c336 = (dtheta_z_hyd_3*dtheta_z_hyd_3);
-    const double b_c337 = b_c234*dtheta_z_hyd_3;
-    const double b_c338 = b_c26*dtheta_z_hyd_3 + b_c332;
-    const double b_c339 = -b_c338;
-    const double b_c340 = b_c114*dtheta_y_hyd_3 + b_c330 - b_c337;
-    const double b_c341 = b_c115*omega_SN_S_z - b_c28*omega_SN_S_x - b_c292 - b_c338;
-    const double b_c342 = -b_c115*omega_SN_S_y + b_c340 + b_c79*omega_SN_S_x + v_SN_S_z;
-    const double b_c343 = -b_c113*b_c25*ddl_hyd_3 + b_c113*b_c334 + b_c114*b_c335 + b_c114*b_c336 + b_c330*b_c331 - b_c331*b_c337 - b_c339*omega_SN_S_z + b_c340*omega_SN_S_y - b_c341*omega_SN_S_z + b_c342*omega_SN_S_y + ddh_hyd_3;
-    const double b_c344 = b_c343*m_hyd_3;
-    const double b_c345 = C_ST_ox_01*b_c32*dtheta_z_ox_1 + C_ST_ox_02*b_c30*b_c36*dtheta_z_ox_1 - b_c179*dtheta_y_ox_1 - b_c180*dtheta_y_ox_1 - b_c185*dtheta_z_ox_1;
-    const double b_c346 = 2*dl_ox_1;
-    const double b_c347 = (dtheta_z_ox_1*dtheta_z_ox_1);
-    const double b_c348 = (dtheta_y_ox_1*dtheta_y_ox_1);
-    const double b_c349 = 2*C_ST_ox_00;
-    const double b_c350 = dtheta_y_ox_1*dtheta_z_ox_1;
-    const double b_c351 = b_c183*b_c350;
-    const double b_c352 = 2*C_ST_ox_02;
-    const double b_c353 = b_c184*b_c350;
-    const double b_c354 = b_c84*dl_ox_1;
-    const double b_c355 = C_ST_ox_11*b_c32*dtheta_z_ox_1 + C_ST_ox_12*b_c30*b_c36*dtheta_z_ox_1 - b_c187*dtheta_y_ox_1 - b_c188*dtheta_y_ox_1 - b_c190*dtheta_z_ox_1;
-    const double b_c356 = b_c355*l_ox_1;
-    const double b_c357 = C_ST_ox_10*dh_ox_1 - b_c354 - b_c356;
-    const double b_c358 = b_c39*dl_ox_1;
-    const double b_c359 = C_ST_ox_21*b_c32*dtheta_z_ox_1 + C_ST_ox_22*b_c30*b_c36*dtheta_z_ox_1 - b_c192*dtheta_y_ox_1 - b_c193*dtheta_y_ox_1 - b_c195*dtheta_z_ox_1;
-    const double b_c360 = b_c359*l_ox_1;
-    const double b_c361 = C_ST_ox_20*dh_ox_1 - b_c358 - b_c360;
-    const double b_c362 = C_ST_ox_10*dh_ox_1 + b_c121*omega_SN_S_z - b_c354 - b_c356 - b_c40*omega_SN_S_x + v_SN_S_y;
-    const double b_c363 = C_ST_ox_20*dh_ox_1 - b_c121*omega_SN_S_y - b_c358 - b_c360 + b_c85*omega_SN_S_x + v_SN_S_z;
-    const double b_c364 = C_ST_ox_00*ddh_ox_1 - b_c120*ddl_ox_1 - b_c345*b_c346 - b_c357*omega_SN_S_z + b_c361*omega_SN_S_y - b_c362*omega_SN_S_z + b_c363*omega_SN_S_y - l_ox_1*(-b_c117*b_c347 - b_c118*b_c347 - b_c118*b_c348 + b_c119*b_c347 + b_c119*b_c348 + b_c349*b_c351 + b_c352*b_c353);
-    const double b_c365 = b_c364*m_ox_1;
-    const double b_c366 = C_ST_ox_01*b_c44*dtheta_z_ox_2 + C_ST_ox_02*b_c42*b_c48*dtheta_z_ox_2 - b_c203*dtheta_y_ox_2 - b_c204*dtheta_y_ox_2 - b_c209*dtheta_z_ox_2;
-    const double b_c367 = 2*dl_ox_2;
-    const double b_c368 = (dtheta_z_ox_2*dtheta_z_ox_2);
-    const double b_c369 = (dtheta_y_ox_2*dtheta_y_ox_2);
-    const double b_c370 = dtheta_y_ox_2*dtheta_z_ox_2;
-    const double b_c371 = b_c207*b_c370;
-    const double b_c372 = b_c208*b_c370;
-    const double b_c373 = b_c90*dl_ox_2;
-    const double b_c374 = C_ST_ox_11*b_c44*dtheta_z_ox_2 + C_ST_ox_12*b_c42*b_c48*dtheta_z_ox_2 - b_c211*dtheta_y_ox_2 - b_c212*dtheta_y_ox_2 - b_c214*dtheta_z_ox_2;
-    const double b_c375 = b_c374*l_ox_2;
-    const double b_c376 = C_ST_ox_10*dh_ox_2 - b_c373 - b_c375;
-    const double b_c377 = b_c51*dl_ox_2;
-    const double b_c378 = C_ST_ox_21*b_c44*dtheta_z_ox_2 + C_ST_ox_22*b_c42*b_c48*dtheta_z_ox_2 - b_c216*dtheta_y_ox_2 - b_c217*dtheta_y_ox_2 - b_c219*dtheta_z_ox_2;
-    const double b_c379 = b_c378*l_ox_2;
-    const double b_c380 = C_ST_ox_20*dh_ox_2 - b_c377 - b_c379;
-    const double b_c381 = C_ST_ox_10*dh_ox_2 + b_c127*omega_SN_S_z - b_c373 - b_c375 - b_c52*omega_SN_S_x + v_SN_S_y;
-    const double b_c382 = C_ST_ox_20*dh_ox_2 - b_c127*omega_SN_S_y - b_c377 - b_c379 + b_c91*omega_SN_S_x + v_SN_S_z;
-    const double b_c383 = C_ST_ox_00*ddh_ox_2 - b_c126*ddl_ox_2 - b_c366*b_c367 - b_c376*omega_SN_S_z + b_c380*omega_SN_S_y - b_c381*omega_SN_S_z + b_c382*omega_SN_S_y - l_ox_2*(-b_c123*b_c368 - b_c124*b_c368 - b_c124*b_c369 + b_c125*b_c368 + b_c125*b_c369 + b_c349*b_c371 + b_c352*b_c372);
-    const double b_c384 = b_c383*m_ox_2;
-    const double b_c385 = g_S_y*m_fuel_1;
-    const double b_c386 = g_S_y*m_hyd_1;
-    const double b_c387 = g_S_y*m_hyd_2;
-    const double b_c388 = g_S_y*m_hyd_3;
-    const double b_c389 = g_S_y*m_ox_1;
-    const double b_c390 = g_S_y*m_ox_2;
-    const double b_c391 = dh0_fuel + omega_SN_S_y*rT_fuel_z - omega_SN_S_z*rT_fuel_y + v_SN_S_x;
-    const double b_c392 = -b_c266*omega_SN_S_x + b_c391*omega_SN_S_z + dh0_fuel*omega_SN_S_z;
-    const double b_c393 = dh0_hyd + omega_SN_S_y*rT_hyd_z - omega_SN_S_z*rT_hyd_y + v_SN_S_x;
-    const double b_c394 = -b_c269*omega_SN_S_x + b_c393*omega_SN_S_z + dh0_hyd*omega_SN_S_z;
-    const double b_c395 = dr_DS_S_x + omega_SN_S_y*r_DS_S_z - omega_SN_S_z*r_DS_S_y + v_SN_S_x;
-    const double b_c396 = -b_c272*omega_SN_S_x + b_c395*omega_SN_S_z + ddr_DS_S_y + dr_DS_S_x*omega_SN_S_z - dr_DS_S_z*omega_SN_S_x;
-    const double b_c397 = C_ST_ox_00*dh0_ox;
-    const double b_c398 = b_c397 + b_c4*omega_SN_S_y - b_c58*omega_SN_S_z + v_SN_S_x;
-    const double b_c399 = C_ST_ox_10*ddh0_ox - b_c275*omega_SN_S_x - b_c277*omega_SN_S_x + b_c397*omega_SN_S_z + b_c398*omega_SN_S_z;
-    const double b_c400 = b_c178*dtheta_z_fuel_1;
-    const double b_c401 = -b_c101*b_c280 + b_c400 + b_c9*dtheta_y_fuel_1 + dh_fuel_1;
-    const double b_c402 = b_c10*omega_SN_S_y + b_c401 - b_c63*omega_SN_S_z + v_SN_S_x;
-    const double b_c403 = -b_c280*b_c284 + b_c287*b_c60*l_fuel_1 - b_c291*omega_SN_S_x - b_c294*omega_SN_S_x + b_c401*omega_SN_S_z + b_c402*omega_SN_S_z - b_c60*ddl_fuel_1;
-    const double b_c404 = b_c403*m_fuel_1;
-    const double b_c405 = b_c229*dtheta_z_hyd_1;
-    const double b_c406 = -b_c105*b_c297 + b_c15*dtheta_y_hyd_1 + b_c405 + dh_hyd_1;
-    const double b_c407 = b_c16*omega_SN_S_y + b_c406 - b_c69*omega_SN_S_z + v_SN_S_x;
-    const double b_c408 = -b_c297*b_c301 + b_c304*b_c66*l_hyd_1 - b_c308*omega_SN_S_x - b_c310*omega_SN_S_x + b_c406*omega_SN_S_z + b_c407*omega_SN_S_z - b_c66*ddl_hyd_1;
-    const double b_c409 = b_c408*m_hyd_1;
-    const double b_c410 = b_c232*dtheta_z_hyd_2;
-    const double b_c411 = -b_c109*b_c313 + b_c21*dtheta_y_hyd_2 + b_c410 + dh_hyd_2;
-    const double b_c412 = b_c22*omega_SN_S_y + b_c411 - b_c74*omega_SN_S_z + v_SN_S_x;
-    const double b_c413 = -b_c313*b_c317 + b_c320*b_c71*l_hyd_2 - b_c324*omega_SN_S_x - b_c326*omega_SN_S_x + b_c411*omega_SN_S_z + b_c412*omega_SN_S_z - b_c71*ddl_hyd_2;
-    const double b_c414 = b_c413*m_hyd_2;
-    const double b_c415 = b_c235*dtheta_z_hyd_3;
-    const double b_c416 = -b_c113*b_c329 + b_c27*dtheta_y_hyd_3 + b_c415 + dh_hyd_3;
-    const double b_c417 = b_c28*omega_SN_S_y + b_c416 - b_c79*omega_SN_S_z + v_SN_S_x;
-    const double b_c418 = -b_c329*b_c333 + b_c336*b_c76*l_hyd_3 - b_c340*omega_SN_S_x - b_c342*omega_SN_S_x + b_c416*omega_SN_S_z + b_c417*omega_SN_S_z - b_c76*ddl_hyd_3;
-    const double b_c419 = b_c418*m_hyd_3;
-    const double b_c420 = 2*C_ST_ox_10;
-    const double b_c421 = 2*C_ST_ox_12;
-    const double b_c422 = b_c120*dl_ox_1;
-    const double b_c423 = b_c345*l_ox_1;
-    const double b_c424 = C_ST_ox_00*dh_ox_1 - b_c422 - b_c423;
-    const double b_c425 = C_ST_ox_00*dh_ox_1 + b_c40*omega_SN_S_y - b_c422 - b_c423 - b_c85*omega_SN_S_z + v_SN_S_x;
-    const double b_c426 = C_ST_ox_10*ddh_ox_1 - b_c346*b_c355 - b_c361*omega_SN_S_x - b_c363*omega_SN_S_x + b_c424*omega_SN_S_z + b_c425*omega_SN_S_z - b_c84*ddl_ox_1 - l_ox_1*(-b_c347*b_c81 - b_c347*b_c82 + b_c347*b_c83 - b_c348*b_c82 + b_c348*b_c83 + b_c351*b_c420 + b_c353*b_c421);
-    const double b_c427 = b_c426*m_ox_1;
-    const double b_c428 = b_c126*dl_ox_2;
-    const double b_c429 = b_c366*l_ox_2;
-    const double b_c430 = C_ST_ox_00*dh_ox_2 - b_c428 - b_c429;
-    const double b_c431 = C_ST_ox_00*dh_ox_2 - b_c428 - b_c429 + b_c52*omega_SN_S_y - b_c91*omega_SN_S_z + v_SN_S_x;
-    const double b_c432 = C_ST_ox_10*ddh_ox_2 - b_c367*b_c374 - b_c380*omega_SN_S_x - b_c382*omega_SN_S_x + b_c430*omega_SN_S_z + b_c431*omega_SN_S_z - b_c90*ddl_ox_2 - l_ox_2*(-b_c368*b_c87 - b_c368*b_c88 + b_c368*b_c89 - b_c369*b_c88 + b_c369*b_c89 + b_c371*b_c420 + b_c372*b_c421);
-    const double b_c433 = b_c432*m_ox_2;
-    const double b_c434 = g_S_z*m_fuel_1;
-    const double b_c435 = g_S_z*m_hyd_1;
-    const double b_c436 = g_S_z*m_hyd_2;
-    const double b_c437 = g_S_z*m_hyd_3;
-    const double b_c438 = g_S_z*m_ox_1;
-    const double b_c439 = g_S_z*m_ox_2;
-    const double b_c440 = b_c267*omega_SN_S_x - b_c391*omega_SN_S_y - dh0_fuel*omega_SN_S_y;
-    const double b_c441 = b_c270*omega_SN_S_x - b_c393*omega_SN_S_y - dh0_hyd*omega_SN_S_y;
-    const double b_c442 = b_c273*omega_SN_S_x - b_c395*omega_SN_S_y + ddr_DS_S_z - dr_DS_S_x*omega_SN_S_y + dr_DS_S_y*omega_SN_S_x;
-    const double b_c443 = C_ST_ox_20*ddh0_ox + b_c276*omega_SN_S_x + b_c278*omega_SN_S_x - b_c397*omega_SN_S_y - b_c398*omega_SN_S_y;
-    const double b_c444 = 2*b_c101*b_c7*dl_fuel_1*dtheta_y_fuel_1 - b_c282*b_c400 - b_c285*b_c6 - b_c286*b_c9 - b_c287*b_c9 + b_c290*omega_SN_S_x + b_c293*omega_SN_S_x - b_c401*omega_SN_S_y - b_c402*omega_SN_S_y + b_c6*b_c7*ddl_fuel_1;
-    const double b_c445 = b_c444*m_fuel_1;
-    const double b_c446 = 2*b_c105*b_c13*dl_hyd_1*dtheta_y_hyd_1 + b_c12*b_c13*ddl_hyd_1 - b_c12*b_c302 - b_c15*b_c303 - b_c15*b_c304 - b_c299*b_c405 + b_c307*omega_SN_S_x + b_c309*omega_SN_S_x - b_c406*omega_SN_S_y - b_c407*omega_SN_S_y;
-    const double b_c447 = b_c446*m_hyd_1;
-    const double b_c448 = 2*b_c109*b_c19*dl_hyd_2*dtheta_y_hyd_2 + b_c18*b_c19*ddl_hyd_2 - b_c18*b_c318 - b_c21*b_c319 - b_c21*b_c320 - b_c315*b_c410 + b_c323*omega_SN_S_x + b_c325*omega_SN_S_x - b_c411*omega_SN_S_y - b_c412*omega_SN_S_y;
-    const double b_c449 = b_c448*m_hyd_2;
-    const double b_c450 = 2*b_c113*b_c25*dl_hyd_3*dtheta_y_hyd_3 + b_c24*b_c25*ddl_hyd_3 - b_c24*b_c334 - b_c27*b_c335 - b_c27*b_c336 - b_c331*b_c415 + b_c339*omega_SN_S_x + b_c341*omega_SN_S_x - b_c416*omega_SN_S_y - b_c417*omega_SN_S_y;
-    const double b_c451 = b_c450*m_hyd_3;
-    const double b_c452 = 2*C_ST_ox_20;
-    const double b_c453 = 2*C_ST_ox_22;
-    const double b_c454 = C_ST_ox_20*ddh_ox_1 - b_c346*b_c359 + b_c357*omega_SN_S_x + b_c362*omega_SN_S_x - b_c39*ddl_ox_1 - b_c424*omega_SN_S_y - b_c425*omega_SN_S_y - l_ox_1*(-b_c31*b_c347 - b_c347*b_c35 + b_c347*b_c38 - b_c348*b_c35 + b_c348*b_c38 + b_c351*b_c452 + b_c353*b_c453);
-    const double b_c455 = b_c454*m_ox_1;
-    const double b_c456 = C_ST_ox_20*ddh_ox_2 - b_c367*b_c378 + b_c376*omega_SN_S_x + b_c381*omega_SN_S_x - b_c430*omega_SN_S_y - b_c431*omega_SN_S_y - b_c51*ddl_ox_2 - l_ox_2*(-b_c368*b_c43 - b_c368*b_c47 + b_c368*b_c50 - b_c369*b_c47 + b_c369*b_c50 + b_c371*b_c452 + b_c372*b_c453);
-    const double b_c457 = b_c456*m_ox_2;
-    const double b_c458 = omega_SN_S_y*omega_SN_S_z;
-    const double b_c459 = I_dry_xy*omega_SN_S_x + I_dry_yy*omega_SN_S_y + I_dry_yz*omega_SN_S_z;
-    const double b_c460 = I_dry_xz*omega_SN_S_x + I_dry_yz*omega_SN_S_y + I_dry_zz*omega_SN_S_z;
-    const double b_c461 = b_c161*omega_SN_S_x + b_c163*omega_SN_S_y + b_c174*omega_SN_S_z;
-    const double b_c462 = b_c151*omega_SN_S_x + b_c174*omega_SN_S_y + b_c175*omega_SN_S_z;
-    const double b_c463 = omega_SN_S_x*omega_SN_S_z;
-    const double b_c464 = I_dry_xx*omega_SN_S_x + I_dry_xy*omega_SN_S_y + I_dry_xz*omega_SN_S_z;
-    const double b_c465 = b_c143*omega_SN_S_x + b_c151*omega_SN_S_z + b_c161*omega_SN_S_y;
-    const double b_c466 = omega_SN_S_x*omega_SN_S_y;
-    const double b_c467 = b_c181*l_ox_1;
-    const double b_c468 = b_c189*l_ox_1;
-    const double b_c469 = b_c194*l_ox_1;
-    const double b_c470 = b_c186*l_ox_1;
-    const double b_c471 = b_c191*l_ox_1;
-    const double b_c472 = b_c196*l_ox_1;
-    const double b_c473 = b_c205*l_ox_2;
-    const double b_c474 = b_c213*l_ox_2;
-    const double b_c475 = b_c218*l_ox_2;
-    const double b_c476 = b_c210*l_ox_2;
-    const double b_c477 = b_c215*l_ox_2;
-    const double b_c478 = b_c220*l_ox_2;
-    const double b_c479 = (1.0/2.0)*omega_SN_S_x;
-    const double b_c480 = (1.0/2.0)*q_SN_2;
-    const double b_c481 = (1.0/2.0)*q_SN_3;
-    const double b_c482 = (1.0/2.0)*omega_SN_S_y;
-    const double b_c483 = (1.0/2.0)*omega_SN_S_z;
+    const double q0 = in[0];
+    const double q1 = in[1];
+    const double q2 = in[2];
+    const double q3 = in[3];
+    const double vx = in[4];
+    const double vy = in[5];
+    const double vz = in[6];
+    const double wx = in[7];
+    const double wy = in[8];
+    const double wz = in[9];
+    const double gNx = in[10];
+    const double gNy = in[11];
+    const double gNz = in[12];
+    const double hk_c0 = (q1*q1);
+    const double hk_c1 = (q2*q2);
+    const double hk_c2 = (q3*q3);
+    const double hk_c3 = (1.0/((hk_c0 + hk_c1 + hk_c2 + (q0*q0))));
+    const double hk_c4 = 2*hk_c3;
+    const double hk_c5 = hk_c4*q0;
+    const double hk_c6 = hk_c5*q3;
+    const double hk_c7 = 2*hk_c3*q1*q2 - hk_c6;
+    const double hk_c8 = hk_c5*q2;
+    const double hk_c9 = hk_c4*q1;
+    const double hk_c10 = hk_c8 + hk_c9*q3;
+    const double hk_c11 = hk_c1*hk_c4;
+    const double hk_c12 = hk_c2*hk_c4 - 1;
+    const double hk_c13 = -hk_c11 - hk_c12;
+    const double hk_c14 = hk_c6 + hk_c9*q2;
+    const double hk_c15 = hk_c5*q1;
+    const double hk_c16 = -hk_c15 + 2*hk_c3*q2*q3;
+    const double hk_c17 = hk_c0*hk_c4;
+    const double hk_c18 = -hk_c12 - hk_c17;
+    const double hk_c19 = 2*hk_c3*q1*q3 - hk_c8;
+    const double hk_c20 = hk_c15 + hk_c4*q2*q3;
+    const double hk_c21 = -hk_c11 - hk_c17 + 1;
+    const double hk_c22 = (1.0/2.0)*wx;
+    const double hk_c23 = (1.0/2.0)*q2;
+    const double hk_c24 = (1.0/2.0)*q3;
+    const double hk_c25 = (1.0/2.0)*q0;
+    const double hk_c26 = (1.0/2.0)*q1;
+    out[0] = hk_c10*vz + hk_c13*vx + hk_c7*vy;
+    out[1] = hk_c14*vx + hk_c16*vz + hk_c18*vy;
+    out[2] = hk_c19*vx + hk_c20*vy + hk_c21*vz;
+    out[3] = -hk_c22*q1 - hk_c23*wy - hk_c24*wz;
+    out[4] = hk_c22*q0 + hk_c23*wz - hk_c24*wy;
+    out[5] = hk_c22*q3 + hk_c25*wy - hk_c26*wz;
+    out[6] = -hk_c22*q2 + hk_c25*wz + hk_c26*wy;
+    out[7] = gNx*hk_c13 + gNy*hk_c14 + gNz*hk_c19;
+    out[8] = gNx*hk_c7 + gNy*hk_c18 + gNz*hk_c20;
+    out[9] = gNx*hk_c10 + gNy*hk_c16 + gNz*hk_c21;
+    out[10] = hk_c13;
+    out[11] = hk_c7;
+    out[12] = hk_c10;
+    out[13] = hk_c14;
+    out[14] = hk_c18;
+    out[15] = hk_c16;
+    out[16] = hk_c19;
+    out[17] = hk_c20;
+    out[18] = hk_c21;
+}
 
-    blk[0] = b_c0;
-    blk[1] = 0;
-    blk[2] = 0;
-    blk[3] = 0;
-    blk[4] = b_c54;
-    blk[5] = -b_c93;
-    blk[6] = 0;
-    blk[7] = b_c0;
-    blk[8] = 0;
-    blk[9] = -b_c54;
-    blk[10] = 0;
-    blk[11] = b_c129;
-    blk[12] = 0;
-    blk[13] = 0;
-    blk[14] = b_c0;
-    blk[15] = b_c93;
-    blk[16] = -b_c129;
-    blk[17] = 0;
-    blk[18] = 0;
-    blk[19] = -b_c1 + b_c130*m0_ox + b_c131*m_fuel_1 + b_c132*m_hyd_1 + b_c133*m_hyd_2 + b_c134*m_hyd_3 + b_c135*m_ox_1 + b_c136*m_ox_2 - b_c2 - b_c3;
-    blk[20] = b_c93;
-    blk[21] = I0_xx_fuel + I0_xx_hyd + I_dry_xx + b_c143 + m0_fuel*(b_c137 + b_c138) + m0_hyd*(b_c139 + b_c140) + m0_ox*(-b_c130*b_c4 + (b_c58*b_c58)) + m_dry*(b_c141 + b_c142) + m_fuel_1*(-b_c10*b_c131 + (b_c63*b_c63)) + m_hyd_1*(-b_c132*b_c16 + (b_c69*b_c69)) + m_hyd_2*(-b_c133*b_c22 + (b_c74*b_c74)) + m_hyd_3*(-b_c134*b_c28 + (b_c79*b_c79)) + m_ox_1*(-b_c135*b_c40 + (b_c85*b_c85)) + m_ox_2*(-b_c136*b_c52 + (b_c91*b_c91));
-    blk[22] = C_ST_ox_00*C_ST_ox_10*I0_xx_ox + C_ST_ox_01*C_ST_ox_11*I0_yy_ox + C_ST_ox_02*C_ST_ox_12*I0_zz_ox + I_dry_xy - b_c103*b_c64 - b_c107*b_c70 - b_c111*b_c75 - b_c115*b_c80 - b_c121*b_c86 - b_c127*b_c92 - b_c144 - b_c55*b_c95 - b_c56*b_c97 - b_c59*b_c99;
-    blk[23] = I_dry_xz + b_c100*b_c130 + b_c104*b_c131 + b_c108*b_c132 + b_c112*b_c133 + b_c116*b_c134 + b_c122*b_c135 + b_c128*b_c136 - b_c145 - b_c146 - b_c147 + b_c151;
-    blk[24] = b_c54;
-    blk[25] = 0;
-    blk[26] = b_c152*m0_fuel + b_c153*m0_hyd + b_c154*m0_ox + b_c155*m_fuel_1 + b_c156*m_hyd_1 + b_c157*m_hyd_2 + b_c158*m_hyd_3 + b_c159*m_ox_1 + b_c160*m_ox_2 - b_c94;
-    blk[27] = I_dry_xy - b_c144 + b_c152*b_c55 + b_c153*b_c56 + b_c154*b_c59 + b_c155*b_c64 + b_c156*b_c70 + b_c157*b_c75 + b_c158*b_c80 + b_c159*b_c86 + b_c160*b_c92 + b_c161;
-    blk[28] = I0_yy_fuel + I0_yy_hyd + I_dry_yy + b_c163 + m0_fuel*(b_c138 - b_c152*b_c95) + m0_hyd*(b_c140 - b_c153*b_c97) + m0_ox*(-b_c154*b_c99 + (b_c4*b_c4)) + m_dry*(b_c142 + b_c162) + m_fuel_1*((b_c10*b_c10) - b_c103*b_c155) + m_hyd_1*(-b_c107*b_c156 + (b_c16*b_c16)) + m_hyd_2*(-b_c111*b_c157 + (b_c22*b_c22)) + m_hyd_3*(-b_c115*b_c158 + (b_c28*b_c28)) + m_ox_1*(-b_c121*b_c159 + (b_c40*b_c40)) + m_ox_2*(-b_c127*b_c160 + (b_c52*b_c52));
-    blk[29] = C_ST_ox_10*C_ST_ox_20*I0_xx_ox + C_ST_ox_11*C_ST_ox_21*I0_yy_ox + C_ST_ox_12*C_ST_ox_22*I0_zz_ox + I_dry_yz - b_c11*b_c63 - b_c164 - b_c165 - b_c166 - b_c17*b_c69 - b_c23*b_c74 - b_c29*b_c79 - b_c41*b_c85 - b_c5*b_c58 - b_c53*b_c91;
-    blk[30] = b_c167*m0_ox + b_c168 + b_c169 + b_c170 + b_c171 + b_c172*m_ox_1 + b_c173*m_ox_2 - b_c55 - b_c56 - b_c57;
-    blk[31] = b_c129;
-    blk[32] = 0;
-    blk[33] = C_ST_ox_00*C_ST_ox_20*I0_xx_ox + C_ST_ox_01*C_ST_ox_21*I0_yy_ox + C_ST_ox_02*C_ST_ox_22*I0_zz_ox + I_dry_xz - b_c103*b_c11 - b_c107*b_c17 - b_c111*b_c23 - b_c115*b_c29 - b_c121*b_c41 - b_c127*b_c53 - b_c145 - b_c146 - b_c147 - b_c5*b_c99;
-    blk[34] = I_dry_yz + b_c11*b_c62 - b_c164 - b_c165 - b_c166 + b_c167*b_c5 + b_c17*b_c68 + b_c172*b_c41 + b_c173*b_c53 + b_c174 + b_c23*b_c73 + b_c29*b_c78;
-    blk[35] = I0_zz_fuel + I0_zz_hyd + I_dry_zz + b_c175 + m0_fuel*(b_c137 + (b_c95*b_c95)) + m0_hyd*(b_c139 + (b_c97*b_c97)) + m0_ox*(-b_c167*b_c58 + (b_c99*b_c99)) + m_dry*(b_c141 + b_c162) + m_fuel_1*((b_c103*b_c103) - b_c62*b_c63) + m_hyd_1*((b_c107*b_c107) - b_c68*b_c69) + m_hyd_2*((b_c111*b_c111) - b_c73*b_c74) + m_hyd_3*((b_c115*b_c115) - b_c78*b_c79) + m_ox_1*((b_c121*b_c121) - b_c172*b_c85) + m_ox_2*((b_c127*b_c127) - b_c173*b_c91);
-    blk[36] = b_c9*m_fuel_1;
-    blk[37] = b_c101*b_c176;
-    blk[38] = 0;
-    blk[39] = -b_c8*m_fuel_1;
-    blk[40] = b_c102*m_fuel_1;
-    blk[41] = -b_c176*b_c6;
-    blk[42] = b_c102*b_c64;
-    blk[43] = m_fuel_1*(-b_c131*b_c8 - b_c177*b_c63);
-    blk[44] = m_fuel_1*(b_c10*b_c9 + b_c102*b_c155);
-    blk[45] = m_fuel_1*(b_c10*b_c178 - b_c155*b_c177);
-    blk[46] = b_c168*b_c9;
-    blk[47] = m_fuel_1*(-b_c103*b_c8 + b_c178*b_c62);
-    blk[48] = -b_c181*b_c182;
-    blk[49] = -b_c182*b_c186;
-    blk[50] = -b_c182*b_c189;
-    blk[51] = -b_c182*b_c191;
-    blk[52] = -b_c182*b_c194;
-    blk[53] = -b_c182*b_c196;
-    blk[54] = m_ox_1*(-b_c189*b_c198 - b_c194*b_c197);
-    blk[55] = m_ox_1*(-b_c191*b_c198 - b_c196*b_c197);
-    blk[56] = m_ox_1*(-b_c181*b_c199 - b_c194*b_c200);
-    blk[57] = m_ox_1*(-b_c186*b_c199 - b_c196*b_c200);
-    blk[58] = m_ox_1*(-b_c181*b_c202 - b_c189*b_c201);
-    blk[59] = m_ox_1*(-b_c186*b_c202 - b_c191*b_c201);
-    blk[60] = -b_c205*b_c206;
-    blk[61] = -b_c206*b_c210;
-    blk[62] = -b_c206*b_c213;
-    blk[63] = -b_c206*b_c215;
-    blk[64] = -b_c206*b_c218;
-    blk[65] = -b_c206*b_c220;
-    blk[66] = m_ox_2*(-b_c213*b_c222 - b_c218*b_c221);
-    blk[67] = m_ox_2*(-b_c215*b_c222 - b_c220*b_c221);
-    blk[68] = m_ox_2*(-b_c205*b_c223 - b_c218*b_c224);
-    blk[69] = m_ox_2*(-b_c210*b_c223 - b_c220*b_c224);
-    blk[70] = m_ox_2*(-b_c205*b_c226 - b_c213*b_c225);
-    blk[71] = m_ox_2*(-b_c210*b_c226 - b_c215*b_c225);
-    blk[72] = b_c15*m_hyd_1;
-    blk[73] = b_c105*b_c227;
-    blk[74] = 0;
-    blk[75] = -b_c14*m_hyd_1;
-    blk[76] = b_c106*m_hyd_1;
-    blk[77] = -b_c12*b_c227;
-    blk[78] = b_c106*b_c70;
-    blk[79] = m_hyd_1*(-b_c132*b_c14 - b_c228*b_c69);
-    blk[80] = m_hyd_1*(b_c106*b_c156 + b_c15*b_c16);
-    blk[81] = m_hyd_1*(-b_c156*b_c228 + b_c16*b_c229);
-    blk[82] = b_c15*b_c169;
-    blk[83] = m_hyd_1*(-b_c107*b_c14 + b_c229*b_c68);
-    blk[84] = b_c21*m_hyd_2;
-    blk[85] = b_c109*b_c230;
-    blk[86] = 0;
-    blk[87] = -b_c20*m_hyd_2;
-    blk[88] = b_c110*m_hyd_2;
-    blk[89] = -b_c18*b_c230;
-    blk[90] = b_c110*b_c75;
-    blk[91] = m_hyd_2*(-b_c133*b_c20 - b_c231*b_c74);
-    blk[92] = m_hyd_2*(b_c110*b_c157 + b_c21*b_c22);
-    blk[93] = m_hyd_2*(-b_c157*b_c231 + b_c22*b_c232);
-    blk[94] = b_c170*b_c21;
-    blk[95] = m_hyd_2*(-b_c111*b_c20 + b_c232*b_c73);
-    blk[96] = b_c27*m_hyd_3;
-    blk[97] = b_c113*b_c233;
-    blk[98] = 0;
-    blk[99] = -b_c26*m_hyd_3;
-    blk[100] = b_c114*m_hyd_3;
-    blk[101] = -b_c233*b_c24;
-    blk[102] = b_c114*b_c80;
-    blk[103] = m_hyd_3*(-b_c134*b_c26 - b_c234*b_c79);
-    blk[104] = m_hyd_3*(b_c114*b_c158 + b_c27*b_c28);
-    blk[105] = m_hyd_3*(-b_c158*b_c234 + b_c235*b_c28);
-    blk[106] = b_c171*b_c27;
-    blk[107] = m_hyd_3*(-b_c115*b_c26 + b_c235*b_c78);
-    blk[108] = m_fuel_1*(b_c236*b_c238 + b_c238*b_c239);
-    blk[109] = 0;
-    blk[110] = 0;
-    blk[111] = m_fuel_1*(b_c236*b_c240 + b_c238 + b_c239*b_c240);
-    blk[112] = m_ox_1*((b_c181*b_c181)*b_c241 + (b_c189*b_c189)*b_c241 + (b_c194*b_c194)*b_c241);
-    blk[113] = b_c242;
-    blk[114] = b_c242;
-    blk[115] = m_ox_1*((b_c186*b_c186)*b_c241 + (b_c191*b_c191)*b_c241 + (b_c196*b_c196)*b_c241);
-    blk[116] = m_ox_2*((b_c205*b_c205)*b_c243 + (b_c213*b_c213)*b_c243 + (b_c218*b_c218)*b_c243);
-    blk[117] = b_c244;
-    blk[118] = b_c244;
-    blk[119] = m_ox_2*((b_c210*b_c210)*b_c243 + (b_c215*b_c215)*b_c243 + (b_c220*b_c220)*b_c243);
-    blk[120] = m_hyd_1*(b_c245*b_c247 + b_c247*b_c248);
-    blk[121] = 0;
-    blk[122] = 0;
-    blk[123] = m_hyd_1*(b_c245*b_c249 + b_c247 + b_c248*b_c249);
-    blk[124] = m_hyd_2*(b_c250*b_c252 + b_c252*b_c253);
-    blk[125] = 0;
-    blk[126] = 0;
-    blk[127] = m_hyd_2*(b_c250*b_c254 + b_c252 + b_c253*b_c254);
-    blk[128] = m_hyd_3*(b_c255*b_c257 + b_c257*b_c258);
-    blk[129] = 0;
-    blk[130] = 0;
-    blk[131] = m_hyd_3*(b_c255*b_c259 + b_c257 + b_c258*b_c259);
-    blk[132] = F_S_x + b_c260 + b_c261 + b_c262 + b_c263 + b_c264 + b_c265 - b_c268*m0_fuel - b_c271*m0_hyd - b_c274*m_dry - b_c279*m0_ox - b_c296 - b_c312 - b_c328 - b_c344 - b_c365 - b_c384 + g_S_x*m0_fuel + g_S_x*m0_hyd + g_S_x*m0_ox + g_S_x*m_dry;
-    blk[133] = F_S_y + b_c385 + b_c386 + b_c387 + b_c388 + b_c389 + b_c390 - b_c392*m0_fuel - b_c394*m0_hyd - b_c396*m_dry - b_c399*m0_ox - b_c404 - b_c409 - b_c414 - b_c419 - b_c427 - b_c433 + g_S_y*m0_fuel + g_S_y*m0_hyd + g_S_y*m0_ox + g_S_y*m_dry;
-    blk[134] = F_S_z + b_c434 + b_c435 + b_c436 + b_c437 + b_c438 + b_c439 - b_c440*m0_fuel - b_c441*m0_hyd - b_c442*m_dry - b_c443*m0_ox - b_c445 - b_c447 - b_c449 - b_c451 - b_c455 - b_c457 + g_S_z*m0_fuel + g_S_z*m0_hyd + g_S_z*m0_ox + g_S_z*m_dry;
-    blk[135] = I0_yy_fuel*b_c458 + I0_yy_hyd*b_c458 - I0_zz_fuel*b_c458 - I0_zz_hyd*b_c458 + T_S_x + b_c1*b_c392 - b_c1*g_S_y + b_c11*b_c403 - b_c11*g_S_y + b_c17*b_c408 - b_c17*g_S_y + b_c2*b_c394 - b_c2*g_S_y + b_c23*b_c413 - b_c23*g_S_y + b_c29*b_c418 - b_c29*g_S_y + b_c3*b_c396 - b_c3*g_S_y + b_c399*b_c5 + b_c41*b_c426 - b_c41*g_S_y + b_c432*b_c53 - b_c440*b_c55 - b_c441*b_c56 - b_c442*b_c57 - b_c443*b_c59 - b_c444*b_c64 - b_c446*b_c70 - b_c448*b_c75 - b_c450*b_c80 - b_c454*b_c86 - b_c456*b_c92 + b_c459*omega_SN_S_z - b_c460*omega_SN_S_y + b_c461*omega_SN_S_z - b_c462*omega_SN_S_y - b_c5*g_S_y - b_c53*g_S_y + b_c55*g_S_z + b_c56*g_S_z + b_c57*g_S_z + b_c59*g_S_z + b_c64*g_S_z + b_c70*g_S_z + b_c75*g_S_z + b_c80*g_S_z + b_c86*g_S_z + b_c92*g_S_z;
-    blk[136] = -I0_xx_fuel*b_c463 - I0_xx_hyd*b_c463 + I0_zz_fuel*b_c463 + I0_zz_hyd*b_c463 + T_S_y - b_c1*b_c268 + b_c1*g_S_x + b_c100*b_c443 - b_c100*g_S_z + b_c104*b_c444 - b_c104*g_S_z + b_c108*b_c446 - b_c108*g_S_z - b_c11*b_c295 + b_c11*g_S_x + b_c112*b_c448 - b_c112*g_S_z + b_c116*b_c450 - b_c116*g_S_z + b_c122*b_c454 - b_c122*g_S_z + b_c128*b_c456 - b_c128*g_S_z - b_c17*b_c311 + b_c17*g_S_x - b_c2*b_c271 + b_c2*g_S_x - b_c23*b_c327 + b_c23*g_S_x - b_c274*b_c3 - b_c279*b_c5 - b_c29*b_c343 + b_c29*g_S_x + b_c3*g_S_x - b_c364*b_c41 - b_c383*b_c53 + b_c41*g_S_x + b_c440*b_c96 + b_c441*b_c98 + b_c442*b_c94 + b_c460*omega_SN_S_x + b_c462*omega_SN_S_x - b_c464*omega_SN_S_z - b_c465*omega_SN_S_z + b_c5*g_S_x + b_c53*g_S_x - b_c94*g_S_z - b_c96*g_S_z - b_c98*g_S_z;
-    blk[137] = I0_xx_fuel*b_c466 + I0_xx_hyd*b_c466 - I0_yy_fuel*b_c466 - I0_yy_hyd*b_c466 + T_S_z - b_c100*b_c399 + b_c100*g_S_y - b_c104*b_c403 + b_c104*g_S_y - b_c108*b_c408 + b_c108*g_S_y - b_c112*b_c413 + b_c112*g_S_y - b_c116*b_c418 + b_c116*g_S_y - b_c122*b_c426 + b_c122*g_S_y - b_c128*b_c432 + b_c128*g_S_y + b_c268*b_c55 + b_c271*b_c56 + b_c274*b_c57 + b_c279*b_c59 + b_c295*b_c64 + b_c311*b_c70 + b_c327*b_c75 + b_c343*b_c80 + b_c364*b_c86 + b_c383*b_c92 - b_c392*b_c96 - b_c394*b_c98 - b_c396*b_c94 - b_c459*omega_SN_S_x - b_c461*omega_SN_S_x + b_c464*omega_SN_S_y + b_c465*omega_SN_S_y - b_c55*g_S_x - b_c56*g_S_x - b_c57*g_S_x - b_c59*g_S_x - b_c64*g_S_x - b_c70*g_S_x - b_c75*g_S_x - b_c80*g_S_x - b_c86*g_S_x - b_c92*g_S_x + b_c94*g_S_y + b_c96*g_S_y + b_c98*g_S_y;
-    blk[138] = b_c102*b_c434 - b_c102*b_c445 + b_c260*b_c9 - b_c296*b_c9 + tau_y_fuel_1;
-    blk[139] = -b_c177*b_c434 + b_c177*b_c445 + b_c178*b_c260 - b_c178*b_c296 - b_c385*b_c8 + b_c404*b_c8 + tau_z_fuel_1;
-    blk[140] = -b_c264*b_c467 + b_c365*b_c467 - b_c389*b_c468 + b_c427*b_c468 - b_c438*b_c469 + b_c455*b_c469 + tau_y_ox_1;
-    blk[141] = -b_c264*b_c470 + b_c365*b_c470 - b_c389*b_c471 + b_c427*b_c471 - b_c438*b_c472 + b_c455*b_c472 + tau_z_ox_1;
-    blk[142] = -b_c265*b_c473 + b_c384*b_c473 - b_c390*b_c474 + b_c433*b_c474 - b_c439*b_c475 + b_c457*b_c475 + tau_y_ox_2;
-    blk[143] = -b_c265*b_c476 + b_c384*b_c476 - b_c390*b_c477 + b_c433*b_c477 - b_c439*b_c478 + b_c457*b_c478 + tau_z_ox_2;
-    blk[144] = b_c106*b_c435 - b_c106*b_c447 + b_c15*b_c261 - b_c15*b_c312 + tau_y_hyd_1;
-    blk[145] = -b_c14*b_c386 + b_c14*b_c409 - b_c228*b_c435 + b_c228*b_c447 + b_c229*b_c261 - b_c229*b_c312 + tau_z_hyd_1;
-    blk[146] = b_c110*b_c436 - b_c110*b_c449 + b_c21*b_c262 - b_c21*b_c328 + tau_y_hyd_2;
-    blk[147] = -b_c20*b_c387 + b_c20*b_c414 - b_c231*b_c436 + b_c231*b_c449 + b_c232*b_c262 - b_c232*b_c328 + tau_z_hyd_2;
-    blk[148] = b_c114*b_c437 - b_c114*b_c451 + b_c263*b_c27 - b_c27*b_c344 + tau_y_hyd_3;
-    blk[149] = -b_c234*b_c437 + b_c234*b_c451 + b_c235*b_c263 - b_c235*b_c344 - b_c26*b_c388 + b_c26*b_c419 + tau_z_hyd_3;
-    blk[150] = C_NS_00*v_SN_S_x + C_NS_01*v_SN_S_y + C_NS_02*v_SN_S_z;
-    blk[151] = C_NS_10*v_SN_S_x + C_NS_11*v_SN_S_y + C_NS_12*v_SN_S_z;
-    blk[152] = C_NS_20*v_SN_S_x + C_NS_21*v_SN_S_y + C_NS_22*v_SN_S_z;
-    blk[153] = -b_c479*q_SN_1 - b_c480*omega_SN_S_y - b_c481*omega_SN_S_z;
-    blk[154] = b_c479*q_SN_0 + b_c480*omega_SN_S_z - b_c481*omega_SN_S_y;
-    blk[155] = b_c479*q_SN_3 + b_c482*q_SN_0 - b_c483*q_SN_1;
-    blk[156] = -b_c479*q_SN_2 + b_c482*q_SN_1 + b_c483*q_SN_0;
+/* Kernel pend_kin (generator/bodies.py): the same code for every vehicle. */
+static void k_pend_kin(const double *in, double *out)
+{
+    const double th_y = in[0];
+    const double th_z = in[1];
+    const double dth_y = in[2];
+    const double dth_z = in[3];
+    const double l = in[4];
+    const double h = in[5];
+    const double dl = in[6];
+    const double ddl = in[7];
+    const double dh = in[8];
+    const double ddh = in[9];
+    const double pk_c0 = cos(th_y);
+    const double pk_c1 = cos(th_z);
+    const double pk_c2 = l*pk_c1;
+    const double pk_c3 = pk_c0*pk_c2;
+    const double pk_c4 = sin(th_z);
+    const double pk_c5 = l*pk_c4;
+    const double pk_c6 = sin(th_y);
+    const double pk_c7 = pk_c2*pk_c6;
+    const double pk_c8 = pk_c0*pk_c5;
+    const double pk_c9 = pk_c5*pk_c6;
+    const double pk_c10 = dl*pk_c1;
+    const double pk_c11 = dth_z*pk_c8;
+    const double pk_c12 = dl*pk_c4;
+    const double pk_c13 = pk_c10*pk_c6;
+    const double pk_c14 = dth_z*pk_c9;
+    const double pk_c15 = 2*dth_y;
+    const double pk_c16 = 2*dth_z;
+    const double pk_c17 = pk_c12*pk_c16;
+    const double pk_c18 = (dth_y*dth_y);
+    const double pk_c19 = (dth_z*dth_z);
+    out[0] = h - pk_c3;
+    out[1] = -pk_c5;
+    out[2] = pk_c7;
+    out[3] = pk_c7;
+    out[4] = 0;
+    out[5] = pk_c3;
+    out[6] = pk_c8;
+    out[7] = -pk_c2;
+    out[8] = -pk_c9;
+    out[9] = dh + dth_y*pk_c7 - pk_c0*pk_c10 + pk_c11;
+    out[10] = -dth_z*pk_c2 - pk_c12;
+    out[11] = dth_y*pk_c3 + pk_c13 - pk_c14;
+    out[12] = ddh - ddl*pk_c0*pk_c1 + pk_c0*pk_c17 + pk_c13*pk_c15 - pk_c14*pk_c15 + pk_c18*pk_c3 + pk_c19*pk_c3;
+    out[13] = -ddl*pk_c4 + l*pk_c19*pk_c4 - pk_c10*pk_c16;
+    out[14] = ddl*pk_c1*pk_c6 + 2*dl*dth_y*pk_c0*pk_c1 - pk_c11*pk_c15 - pk_c17*pk_c6 - pk_c18*pk_c7 - pk_c19*pk_c7;
+}
+
+/* Kernel pend (generator/bodies.py): the same code for every vehicle. */
+static void k_pend(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double gx = in[6];
+    const double gy = in[7];
+    const double gz = in[8];
+    const double m = in[9];
+    const double tau_y = in[10];
+    const double tau_z = in[11];
+    const double rx = in[12];
+    const double ry = in[13];
+    const double rz = in[14];
+    const double e1x = in[15];
+    const double e1y = in[16];
+    const double e1z = in[17];
+    const double e2x = in[18];
+    const double e2y = in[19];
+    const double e2z = in[20];
+    const double rdx = in[21];
+    const double rdy = in[22];
+    const double rdz = in[23];
+    const double rax = in[24];
+    const double ray = in[25];
+    const double raz = in[26];
+    const double pc_c0 = m*rz;
+    const double pc_c1 = m*ry;
+    const double pc_c2 = (ry*ry);
+    const double pc_c3 = (rz*rz);
+    const double pc_c4 = m*rx;
+    const double pc_c5 = (rx*rx);
+    const double pc_c6 = e1x*m;
+    const double pc_c7 = e2x*m;
+    const double pc_c8 = e1y*m;
+    const double pc_c9 = e2y*m;
+    const double pc_c10 = e1z*m;
+    const double pc_c11 = e2z*m;
+    const double pc_c12 = m*(e1x*e2x + e1y*e2y + e1z*e2z);
+    const double pc_c13 = 2*wz;
+    const double pc_c14 = 2*rdz;
+    const double pc_c15 = rx*wz - rz*wx;
+    const double pc_c16 = -rx*wy + ry*wx;
+    const double pc_c17 = gx + pc_c13*rdy - pc_c14*wy + pc_c15*wz - pc_c16*wy - rax + vy*wz - vz*wy;
+    const double pc_c18 = -ry*wz + rz*wy;
+    const double pc_c19 = gy - pc_c13*rdx + pc_c14*wx + pc_c16*wx - pc_c18*wz - ray - vx*wz + vz*wx;
+    const double pc_c20 = gz - pc_c15*wx + pc_c18*wy - raz + 2*rdx*wy - 2*rdy*wx + vx*wy - vy*wx;
+    out[0] = m;
+    out[1] = 0;
+    out[2] = m;
+    out[3] = 0;
+    out[4] = 0;
+    out[5] = m;
+    out[6] = 0;
+    out[7] = -pc_c0;
+    out[8] = pc_c1;
+    out[9] = m*(pc_c2 + pc_c3);
+    out[10] = pc_c0;
+    out[11] = 0;
+    out[12] = -pc_c4;
+    out[13] = -pc_c1*rx;
+    out[14] = m*(pc_c3 + pc_c5);
+    out[15] = -pc_c1;
+    out[16] = pc_c4;
+    out[17] = 0;
+    out[18] = -pc_c0*rx;
+    out[19] = -pc_c0*ry;
+    out[20] = m*(pc_c2 + pc_c5);
+    out[21] = pc_c6;
+    out[22] = pc_c7;
+    out[23] = pc_c8;
+    out[24] = pc_c9;
+    out[25] = pc_c10;
+    out[26] = pc_c11;
+    out[27] = m*(-e1y*rz + e1z*ry);
+    out[28] = m*(-e2y*rz + e2z*ry);
+    out[29] = m*(e1x*rz - e1z*rx);
+    out[30] = m*(e2x*rz - e2z*rx);
+    out[31] = m*(-e1x*ry + e1y*rx);
+    out[32] = m*(-e2x*ry + e2y*rx);
+    out[33] = m*((e1x*e1x) + (e1y*e1y) + (e1z*e1z));
+    out[34] = pc_c12;
+    out[35] = pc_c12;
+    out[36] = m*((e2x*e2x) + (e2y*e2y) + (e2z*e2z));
+    out[37] = m*pc_c17;
+    out[38] = m*pc_c19;
+    out[39] = m*pc_c20;
+    out[40] = -pc_c0*pc_c19 + pc_c1*pc_c20;
+    out[41] = m*pc_c17*rz - pc_c20*pc_c4;
+    out[42] = -pc_c1*pc_c17 + pc_c19*pc_c4;
+    out[43] = pc_c10*pc_c20 + pc_c17*pc_c6 + pc_c19*pc_c8 + tau_y;
+    out[44] = pc_c11*pc_c20 + pc_c17*pc_c7 + pc_c19*pc_c9 + tau_z;
+}
+
+/* Kernel pend_red (generator/bodies.py): the same code for every vehicle. */
+static void k_pend_red(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double gx = in[6];
+    const double gy = in[7];
+    const double gz = in[8];
+    const double m = in[9];
+    const double tau_y = in[10];
+    const double tau_z = in[11];
+    const double rx = in[12];
+    const double ry = in[13];
+    const double rz = in[14];
+    const double e1x = in[15];
+    const double e1y = in[16];
+    const double e1z = in[17];
+    const double e2x = in[18];
+    const double e2y = in[19];
+    const double e2z = in[20];
+    const double rdx = in[21];
+    const double rdy = in[22];
+    const double rdz = in[23];
+    const double rax = in[24];
+    const double ray = in[25];
+    const double raz = in[26];
+    const double pr_c0 = e1y*e2z - e1z*e2y;
+    const double pr_c1 = e1x*e2x + e1y*e2y + e1z*e2z;
+    const double pr_c2 = (e1x*e1x) + (e1y*e1y) + (e1z*e1z);
+    const double pr_c3 = (e2x*e2x) + (e2y*e2y) + (e2z*e2z);
+    const double pr_c4 = -(pr_c1*pr_c1) + pr_c2*pr_c3;
+    const double pr_c5 = (1.0/(pr_c4));
+    const double pr_c6 = m*pr_c5;
+    const double pr_c7 = -e1x*e2z + e1z*e2x;
+    const double pr_c8 = pr_c0*pr_c6;
+    const double pr_c9 = e1x*e2y - e1y*e2x;
+    const double pr_c10 = pr_c6*pr_c7;
+    const double pr_c11 = -pr_c7*rz + pr_c9*ry;
+    const double pr_c12 = pr_c6*pr_c9;
+    const double pr_c13 = pr_c0*rz - pr_c9*rx;
+    const double pr_c14 = pr_c11*pr_c6;
+    const double pr_c15 = -pr_c0*ry + pr_c7*rx;
+    const double pr_c16 = pr_c5*tau_y;
+    const double pr_c17 = -pr_c1;
+    const double pr_c18 = pr_c5*tau_z;
+    const double pr_c19 = pr_c16*pr_c3 + pr_c17*pr_c18;
+    const double pr_c20 = pr_c16*pr_c17 + pr_c18*pr_c2;
+    const double pr_c21 = 2*wy;
+    const double pr_c22 = 2*rdy;
+    const double pr_c23 = -ry*wz + rz*wy;
+    const double pr_c24 = rx*wz - rz*wx;
+    const double pr_c25 = m*(gz + pr_c21*rdx - pr_c22*wx + pr_c23*wy - pr_c24*wx - raz + vx*wy - vy*wx);
+    const double pr_c26 = -rx*wy + ry*wx;
+    const double pr_c27 = m*(gy - pr_c23*wz + pr_c26*wx - ray - 2*rdx*wz + 2*rdz*wx - vx*wz + vz*wx);
+    const double pr_c28 = m*(gx - pr_c21*rdz + pr_c22*wz + pr_c24*wz - pr_c26*wy - rax + vy*wz - vz*wy);
+    const double pr_c29 = pr_c0*pr_c28 + pr_c25*pr_c9 + pr_c27*pr_c7;
+    const double pr_c30 = -e1x*pr_c19 - e2x*pr_c20 + pr_c0*pr_c29*pr_c5;
+    const double pr_c31 = -e1y*pr_c19 - e2y*pr_c20 + pr_c29*pr_c5*pr_c7;
+    const double pr_c32 = -e1z*pr_c19 - e2z*pr_c20 + pr_c29*pr_c5*pr_c9;
+    const double pr_c33 = pr_c3*pr_c5;
+    const double pr_c34 = pr_c17*pr_c5;
+    const double pr_c35 = -e1y*rz + e1z*ry;
+    const double pr_c36 = -e2y*rz + e2z*ry;
+    const double pr_c37 = e1x*rz - e1z*rx;
+    const double pr_c38 = e2x*rz - e2z*rx;
+    const double pr_c39 = -e1x*ry + e1y*rx;
+    const double pr_c40 = -e2x*ry + e2y*rx;
+    const double pr_c41 = pr_c2*pr_c5;
+    const double pr_c42 = (1.0/(m));
+    const double pr_c43 = e1x*pr_c28 + e1y*pr_c27 + e1z*pr_c25;
+    const double pr_c44 = e2x*pr_c28 + e2y*pr_c27 + e2z*pr_c25;
+    out[0] = (pr_c0*pr_c0)*pr_c6;
+    out[1] = pr_c7*pr_c8;
+    out[2] = pr_c6*(pr_c7*pr_c7);
+    out[3] = pr_c8*pr_c9;
+    out[4] = pr_c10*pr_c9;
+    out[5] = pr_c6*(pr_c9*pr_c9);
+    out[6] = pr_c11*pr_c8;
+    out[7] = pr_c10*pr_c11;
+    out[8] = pr_c11*pr_c12;
+    out[9] = (pr_c11*pr_c11)*pr_c6;
+    out[10] = pr_c13*pr_c8;
+    out[11] = pr_c10*pr_c13;
+    out[12] = pr_c12*pr_c13;
+    out[13] = pr_c13*pr_c14;
+    out[14] = (pr_c13*pr_c13)*pr_c6;
+    out[15] = pr_c15*pr_c8;
+    out[16] = pr_c10*pr_c15;
+    out[17] = pr_c12*pr_c15;
+    out[18] = pr_c14*pr_c15;
+    out[19] = pr_c13*pr_c15*pr_c6;
+    out[20] = (pr_c15*pr_c15)*pr_c6;
+    out[21] = pr_c30;
+    out[22] = pr_c31;
+    out[23] = pr_c32;
+    out[24] = -pr_c31*rz + pr_c32*ry;
+    out[25] = pr_c30*rz - pr_c32*rx;
+    out[26] = -pr_c30*ry + pr_c31*rx;
+    out[27] = e1x*pr_c33 + e2x*pr_c34;
+    out[28] = e1y*pr_c33 + e2y*pr_c34;
+    out[29] = e1z*pr_c33 + e2z*pr_c34;
+    out[30] = pr_c33*pr_c35 + pr_c34*pr_c36;
+    out[31] = pr_c33*pr_c37 + pr_c34*pr_c38;
+    out[32] = pr_c33*pr_c39 + pr_c34*pr_c40;
+    out[33] = e1x*pr_c34 + e2x*pr_c41;
+    out[34] = e1y*pr_c34 + e2y*pr_c41;
+    out[35] = e1z*pr_c34 + e2z*pr_c41;
+    out[36] = pr_c34*pr_c35 + pr_c36*pr_c41;
+    out[37] = pr_c34*pr_c37 + pr_c38*pr_c41;
+    out[38] = pr_c34*pr_c39 + pr_c40*pr_c41;
+    out[39] = pr_c19*pr_c42 + pr_c42*(pr_c33*pr_c43 + pr_c34*pr_c44);
+    out[40] = pr_c20*pr_c42 + pr_c42*(pr_c34*pr_c43 + pr_c41*pr_c44);
+    out[41] = pr_c4;
+    out[42] = pr_c3;
+}
+
+/* Kernel pend_acc (generator/bodies.py): the same code for every vehicle. */
+static void k_pend_acc(const double *in, double *out)
+{
+    const double K00 = in[0];
+    const double K01 = in[1];
+    const double K02 = in[2];
+    const double K03 = in[3];
+    const double K04 = in[4];
+    const double K05 = in[5];
+    const double K10 = in[6];
+    const double K11 = in[7];
+    const double K12 = in[8];
+    const double K13 = in[9];
+    const double K14 = in[10];
+    const double K15 = in[11];
+    const double k0 = in[12];
+    const double k1 = in[13];
+    const double dvx = in[14];
+    const double dvy = in[15];
+    const double dvz = in[16];
+    const double dwx = in[17];
+    const double dwy = in[18];
+    const double dwz = in[19];
+    out[0] = -K00*dvx - K01*dvy - K02*dvz - K03*dwx - K04*dwy - K05*dwz + k0;
+    out[1] = -K10*dvx - K11*dvy - K12*dvz - K13*dwx - K14*dwy - K15*dwz + k1;
+}
+
+/* Kernel pend_out (generator/bodies.py): the same code for every vehicle. */
+static void k_pend_out(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double m = in[9];
+    const double rx = in[12];
+    const double ry = in[13];
+    const double rz = in[14];
+    const double rdx = in[21];
+    const double rdy = in[22];
+    const double rdz = in[23];
+    const double po_c0 = rdx - ry*wz + rz*wy + vx;
+    const double po_c1 = rdy + rx*wz - rz*wx + vy;
+    const double po_c2 = rdz - rx*wy + ry*wx + vz;
+    out[0] = m;
+    out[1] = m*rx;
+    out[2] = m*ry;
+    out[3] = m*rz;
+    out[4] = m*po_c0;
+    out[5] = m*po_c1;
+    out[6] = m*po_c2;
+    out[7] = (1.0/2.0)*m*((po_c0*po_c0) + (po_c1*po_c1) + (po_c2*po_c2));
+    out[8] = m*(-po_c1*rz + po_c2*ry);
+    out[9] = m*(po_c0*rz - po_c2*rx);
+    out[10] = m*(-po_c0*ry + po_c1*rx);
+}
+
+/* Kernel rigid (generator/bodies.py): the same code for every vehicle. */
+static void k_rigid(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double gx = in[6];
+    const double gy = in[7];
+    const double gz = in[8];
+    const double m = in[9];
+    const double cx = in[10];
+    const double cy = in[11];
+    const double cz = in[12];
+    const double cdx = in[13];
+    const double cdy = in[14];
+    const double cdz = in[15];
+    const double cax = in[16];
+    const double cay = in[17];
+    const double caz = in[18];
+    const double Jxx = in[19];
+    const double Jyy = in[20];
+    const double Jzz = in[21];
+    const double Jxy = in[22];
+    const double Jxz = in[23];
+    const double Jyz = in[24];
+    const double rc_c0 = cz*m;
+    const double rc_c1 = cy*m;
+    const double rc_c2 = (cy*cy);
+    const double rc_c3 = (cz*cz);
+    const double rc_c4 = cx*m;
+    const double rc_c5 = (cx*cx);
+    const double rc_c6 = -cx*wy + cy*wx;
+    const double rc_c7 = cx*wz - cz*wx;
+    const double rc_c8 = -cax + 2*cdy*wz - 2*cdz*wy + gx - rc_c6*wy + rc_c7*wz + vy*wz - vz*wy;
+    const double rc_c9 = -cy*wz + cz*wy;
+    const double rc_c10 = -cay - 2*cdx*wz + 2*cdz*wx + gy + rc_c6*wx - rc_c9*wz - vx*wz + vz*wx;
+    const double rc_c11 = -caz + 2*cdx*wy - 2*cdy*wx + gz - rc_c7*wx + rc_c9*wy + vx*wy - vy*wx;
+    const double rc_c12 = Jxy*wx + Jyy*wy + Jyz*wz;
+    const double rc_c13 = Jxz*wx + Jyz*wy + Jzz*wz;
+    const double rc_c14 = Jxx*wx + Jxy*wy + Jxz*wz;
+    out[0] = m;
+    out[1] = 0;
+    out[2] = m;
+    out[3] = 0;
+    out[4] = 0;
+    out[5] = m;
+    out[6] = 0;
+    out[7] = -rc_c0;
+    out[8] = rc_c1;
+    out[9] = Jxx + m*(rc_c2 + rc_c3);
+    out[10] = rc_c0;
+    out[11] = 0;
+    out[12] = -rc_c4;
+    out[13] = Jxy - cx*rc_c1;
+    out[14] = Jyy + m*(rc_c3 + rc_c5);
+    out[15] = -rc_c1;
+    out[16] = rc_c4;
+    out[17] = 0;
+    out[18] = Jxz - cx*rc_c0;
+    out[19] = Jyz - cy*rc_c0;
+    out[20] = Jzz + m*(rc_c2 + rc_c5);
+    out[21] = m*rc_c8;
+    out[22] = m*rc_c10;
+    out[23] = m*rc_c11;
+    out[24] = -rc_c0*rc_c10 + rc_c1*rc_c11 + rc_c12*wz - rc_c13*wy;
+    out[25] = cz*m*rc_c8 - rc_c11*rc_c4 + rc_c13*wx - rc_c14*wz;
+    out[26] = -rc_c1*rc_c8 + rc_c10*rc_c4 - rc_c12*wx + rc_c14*wy;
+}
+
+/* Kernel rigid_out (generator/bodies.py): the same code for every vehicle. */
+static void k_rigid_out(const double *in, double *out)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double m = in[9];
+    const double cx = in[10];
+    const double cy = in[11];
+    const double cz = in[12];
+    const double cdx = in[13];
+    const double cdy = in[14];
+    const double cdz = in[15];
+    const double Jxx = in[19];
+    const double Jyy = in[20];
+    const double Jzz = in[21];
+    const double Jxy = in[22];
+    const double Jxz = in[23];
+    const double Jyz = in[24];
+    const double ro_c0 = cdx - cy*wz + cz*wy + vx;
+    const double ro_c1 = cdy + cx*wz - cz*wx + vy;
+    const double ro_c2 = cdz - cx*wy + cy*wx + vz;
+    const double ro_c3 = Jxx*wx + Jxy*wy + Jxz*wz;
+    const double ro_c4 = Jxy*wx + Jyy*wy + Jyz*wz;
+    const double ro_c5 = Jxz*wx + Jyz*wy + Jzz*wz;
+    out[0] = m;
+    out[1] = cx*m;
+    out[2] = cy*m;
+    out[3] = cz*m;
+    out[4] = m*ro_c0;
+    out[5] = m*ro_c1;
+    out[6] = m*ro_c2;
+    out[7] = (1.0/2.0)*m*((ro_c0*ro_c0) + (ro_c1*ro_c1) + (ro_c2*ro_c2)) + (1.0/2.0)*ro_c3*wx + (1.0/2.0)*ro_c4*wy + (1.0/2.0)*ro_c5*wz;
+    out[8] = m*(cy*ro_c2 - cz*ro_c1) + ro_c3;
+    out[9] = m*(-cx*ro_c2 + cz*ro_c0) + ro_c4;
+    out[10] = m*(cx*ro_c1 - cy*ro_c0) + ro_c5;
+}
+
+/* Kernel out_hub (generator/bodies.py): the same code for every vehicle. */
+static void k_out_hub(const double *in, double *out)
+{
+    const double sm = in[0];
+    const double smrx = in[1];
+    const double smry = in[2];
+    const double smrz = in[3];
+    const double spx = in[4];
+    const double spy = in[5];
+    const double spz = in[6];
+    const double ske = in[7];
+    const double shx = in[8];
+    const double shy = in[9];
+    const double shz = in[10];
+    const double rNx = in[11];
+    const double rNy = in[12];
+    const double rNz = in[13];
+    const double vx = in[14];
+    const double vy = in[15];
+    const double vz = in[16];
+    const double wx = in[17];
+    const double wy = in[18];
+    const double wz = in[19];
+    const double gNx = in[20];
+    const double gNy = in[21];
+    const double gNz = in[22];
+    const double gx = in[23];
+    const double gy = in[24];
+    const double gz = in[25];
+    const double C00 = in[26];
+    const double C01 = in[27];
+    const double C02 = in[28];
+    const double C10 = in[29];
+    const double C11 = in[30];
+    const double C12 = in[31];
+    const double C20 = in[32];
+    const double C21 = in[33];
+    const double C22 = in[34];
+    const double dvx = in[35];
+    const double dvy = in[36];
+    const double dvz = in[37];
+    const double dwx = in[38];
+    const double dwy = in[39];
+    const double dwz = in[40];
+    const double oh_c0 = (1.0/(sm));
+    const double oh_c1 = oh_c0*smrx;
+    const double oh_c2 = oh_c0*smry;
+    const double oh_c3 = oh_c0*smrz;
+    const double oh_c4 = -oh_c2*spz + oh_c3*spy + shx;
+    const double oh_c5 = oh_c1*spz - oh_c3*spx + shy;
+    const double oh_c6 = -oh_c1*spy + oh_c2*spx + shz;
+    out[0] = sm;
+    out[1] = oh_c1;
+    out[2] = oh_c2;
+    out[3] = oh_c3;
+    out[4] = ske;
+    out[5] = -gx*smrx - gy*smry - gz*smrz - sm*(gNx*rNx + gNy*rNy + gNz*rNz);
+    out[6] = C00*spx + C01*spy + C02*spz;
+    out[7] = C10*spx + C11*spy + C12*spz;
+    out[8] = C20*spx + C21*spy + C22*spz;
+    out[9] = C00*oh_c4 + C01*oh_c5 + C02*oh_c6;
+    out[10] = C10*oh_c4 + C11*oh_c5 + C12*oh_c6;
+    out[11] = C20*oh_c4 + C21*oh_c5 + C22*oh_c6;
+    out[12] = dvx - gx - vy*wz + vz*wy;
+    out[13] = dvy - gy + vx*wz - vz*wx;
+    out[14] = dvz - gz - vx*wy + vy*wx;
+    out[15] = dwx;
+    out[16] = dwy;
+    out[17] = dwz;
+}
+
+/* Kernel out_tank (generator/bodies.py): the same code for every vehicle. */
+static void k_out_tank(const double *in, double *out)
+{
+    const double fx = in[0];
+    const double fy = in[1];
+    const double fz = in[2];
+    const double dwx = in[3];
+    const double dwy = in[4];
+    const double dwz = in[5];
+    const double wx = in[6];
+    const double wy = in[7];
+    const double wz = in[8];
+    const double rTx = in[9];
+    const double rTy = in[10];
+    const double rTz = in[11];
+    const double xTx = in[12];
+    const double xTy = in[13];
+    const double xTz = in[14];
+    const double ot_c0 = -rTx*wy + rTy*wx;
+    const double ot_c1 = rTx*wz - rTz*wx;
+    const double ot_c2 = -rTy*wz + rTz*wy;
+    out[0] = xTx*(dwy*rTz - dwz*rTy + fx + ot_c0*wy - ot_c1*wz) + xTy*(-dwx*rTz + dwz*rTx + fy - ot_c0*wx + ot_c2*wz) + xTz*(dwx*rTy - dwy*rTx + fz + ot_c1*wx - ot_c2*wy);
 }
 
 /*
- * Block elimination of the arrowhead mass matrix (pendula couple only through the hub):
- * Schur complement on the 6x6 hub block, Cholesky, back substitution. O(NM).
+ * The vehicle: one row per tank (offset of its block in p, axis-aligned flag, position r_TS_S,
+ * C_ST row major) and per mode (its tank, offset of its block in p). generator/assemble.py.
  */
-static int solve(const double *blk, double *udot)
+#define NT 3
+struct tank_row { int p; int aligned; double r[3]; double C[9]; };
+struct mode_row { int tank; int p; };
+static const struct tank_row TANKS[3] = {
+    {16, 1, {0.4, 0.6, 0.0}, {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}},
+    {30, 0, {0.4, -0.6, 0.0}, {0.9848077530122082, -0.17364817766693033, 0.0, 0.17364817766693036, 0.9848077530122082, 0.0, 0.0, 0.0, 1.0000000000000004}},
+    {51, 1, {0.6, 0.0, -0.6}, {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}},
+};
+static const struct mode_row MODES[NM1] = {
+    {0, 23},
+    {1, 37},
+    {1, 44},
+    {2, 58},
+    {2, 65},
+    {2, 72},
+};
+
+/* hub: r_dot_N (3), q_dot (4), g_S (3), C_NS (9); head: v_SN_S, omega_SN_S, g_S */
+static void hub_terms(const double *x, const double *u, double *hub, double *head)
 {
-    double S[36], r[6], L[36], y[6];
-    double Dinv[4 * NM1];
-    int i, j, k, m;
-    memcpy(S, blk, sizeof S);
-    memcpy(r, blk + OFF_FH, sizeof r);
-    for (m = 0; m < NM; ++m) {
-        const double *B = blk + OFF_B + 12 * m;
-        const double *D = blk + OFF_D + 4 * m;
-        const double *fp = blk + OFF_FP + 2 * m;
-        double *Di = Dinv + 4 * m;
-        const double det = D[0] * D[3] - D[1] * D[2];
-        /* det/D11^2 = cos^2(theta_z): stop within ~1e-6 rad of the joint singularity */
-        if (!(det > 1e-12 * D[3] * D[3])) {
-            return -1;
-        }
-        Di[0] = D[3] / det;
-        Di[1] = -D[1] / det;
-        Di[2] = -D[2] / det;
-        Di[3] = D[0] / det;
+    double in[13];
+    int i;
+    for (i = 0; i < 10; ++i) {
+        in[i] = x[3 + i];
+    }
+    for (i = 0; i < 3; ++i) {
+        in[10 + i] = u[6 + i];
+    }
+    k_hub(in, hub);
+    for (i = 0; i < 6; ++i) {
+        head[i] = x[7 + i];
+    }
+    for (i = 0; i < 3; ++i) {
+        head[6 + i] = hub[7 + i];
+    }
+}
+
+static void dry_inputs(const double *p, const double *head, double *in)
+{
+    int i;
+    for (i = 0; i < 9; ++i) {
+        in[i] = head[i];
+    }
+    in[9] = p[0];
+    for (i = 0; i < 3; ++i) {
+        in[10 + i] = p[1 + i];
+        in[13 + i] = p[10 + i];
+        in[16 + i] = p[13 + i];
+    }
+    for (i = 0; i < 6; ++i) {
+        in[19 + i] = p[4 + i];
+    }
+}
+
+/* the nonsloshing liquid of tank t: a rigid body at h0 on the tank axis */
+static void tank_inputs(const struct tank_row *t, const double *p, const double *head,
+                        double *in)
+{
+    const double *q = p + t->p;  /* m0, h0, I0_xx, I0_yy, I0_zz, dh0, ddh0 */
+    const double *C = t->C;
+    int i;
+    for (i = 0; i < 9; ++i) {
+        in[i] = head[i];
+    }
+    in[9] = q[0];
+    for (i = 0; i < 3; ++i) {
+        in[10 + i] = t->r[i] + q[1] * C[3 * i];
+        in[13 + i] = q[5] * C[3 * i];
+        in[16 + i] = q[6] * C[3 * i];
+    }
+    if (t->aligned) {
+        in[19] = q[2];
+        in[20] = q[3];
+        in[21] = q[4];
+        in[22] = 0.0;
+        in[23] = 0.0;
+        in[24] = 0.0;
+    } else {  /* C diag(I0) C^T */
+        static const int ii[6] = {0, 1, 2, 0, 0, 1}, jj[6] = {0, 1, 2, 1, 2, 2};
         for (i = 0; i < 6; ++i) {
-            const double w0 = B[2 * i] * Di[0] + B[2 * i + 1] * Di[2];
-            const double w1 = B[2 * i] * Di[1] + B[2 * i + 1] * Di[3];
-            r[i] -= w0 * fp[0] + w1 * fp[1];
-            for (j = 0; j < 6; ++j) {
-                S[6 * i + j] -= w0 * B[2 * j] + w1 * B[2 * j + 1];
+            const double *a = C + 3 * ii[i], *b = C + 3 * jj[i];
+            in[19 + i] = a[0] * q[2] * b[0] + a[1] * q[3] * b[1] + a[2] * q[4] * b[2];
+        }
+    }
+}
+
+/* pendulum m: kernel inputs, and its bob position and velocity relative to F_S */
+static void mode_inputs(int m, const double *x, const double *u, const double *p,
+                        const double *head, double *in)
+{
+    const struct tank_row *t = TANKS + MODES[m].tank;
+    const double *q = p + MODES[m].p;  /* m, l, h, dl, ddl, dh, ddh */
+    double kin_in[10], kin[15];
+    int i, k;
+    kin_in[0] = x[13 + 2 * m];
+    kin_in[1] = x[14 + 2 * m];
+    kin_in[2] = x[13 + 2 * NM + 2 * m];
+    kin_in[3] = x[14 + 2 * NM + 2 * m];
+    for (i = 0; i < 6; ++i) {
+        kin_in[4 + i] = q[1 + i];
+    }
+    k_pend_kin(kin_in, kin);
+    for (i = 0; i < 9; ++i) {
+        in[i] = head[i];
+    }
+    in[9] = q[0];
+    in[10] = u[9 + 2 * m];
+    in[11] = u[10 + 2 * m];
+    if (t->aligned) {
+        for (i = 0; i < 15; ++i) {
+            in[12 + i] = kin[i];
+        }
+    } else {  /* tank axes -> F_S components */
+        for (k = 0; k < 5; ++k) {
+            const double *a = kin + 3 * k;
+            for (i = 0; i < 3; ++i) {
+                in[12 + 3 * k + i] = t->C[3 * i] * a[0] + t->C[3 * i + 1] * a[1]
+                                     + t->C[3 * i + 2] * a[2];
             }
         }
     }
+    for (i = 0; i < 3; ++i) {
+        in[12 + i] += t->r[i];
+    }
+}
+
+static const int TRI_I[21] = {
+0, 1, 1, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 4, 5, 5, 5, 5, 5, 5
+};
+static const int TRI_J[21] = {
+0, 0, 1, 0, 1, 2, 0, 1, 2, 3, 0, 1, 2, 3, 4, 0, 1, 2, 3, 4, 5
+};
+
+/*
+ * Mass-matrix blocks, forcing and kinematics, summed body by body. blk layout: hub block A
+ * (36, row major), hub-pendulum blocks B_j (12 each, 6x2 row major), pendulum blocks D_j (4
+ * each), hub forcing (6), pendulum forcing (2 each), kinematics r_dot_N (3) and q_dot (4).
+ */
+static void blocks(const double *x, const double *u, const double *p, double *blk)
+{
+    double hub[19], head[9], in[27], out[45], tri[21];
+    double *fh = blk + OFF_FH;
+    int i, k, m;
+    hub_terms(x, u, hub, head);
+    for (i = 0; i < 7; ++i) {
+        blk[OFF_KIN + i] = hub[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        fh[i] = u[i];  /* external force at the F_S origin and torque about it */
+    }
+    dry_inputs(p, head, in);
+    k_rigid(in, out);
+    for (i = 0; i < 21; ++i) {
+        tri[i] = out[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        fh[i] += out[21 + i];
+    }
+    for (k = 0; k < NT; ++k) {
+        tank_inputs(TANKS + k, p, head, in);
+        k_rigid(in, out);
+        for (i = 0; i < 21; ++i) {
+            tri[i] += out[i];
+        }
+        for (i = 0; i < 6; ++i) {
+            fh[i] += out[21 + i];
+        }
+    }
+    for (m = 0; m < NM; ++m) {
+        mode_inputs(m, x, u, p, head, in);
+        k_pend(in, out);
+        for (i = 0; i < 21; ++i) {
+            tri[i] += out[i];
+        }
+        memcpy(blk + OFF_B + 12 * m, out + 21, 12 * sizeof(double));
+        memcpy(blk + OFF_D + 4 * m, out + 33, 4 * sizeof(double));
+        for (i = 0; i < 6; ++i) {
+            fh[i] += out[37 + i];
+        }
+        blk[OFF_FP + 2 * m] = out[43];
+        blk[OFF_FP + 2 * m + 1] = out[44];
+    }
+    for (i = 0; i < 21; ++i) {
+        blk[6 * TRI_I[i] + TRI_J[i]] = tri[i];
+        blk[6 * TRI_J[i] + TRI_I[i]] = tri[i];
+    }
+}
+
+/* Solve S a = r for the 6x6 symmetric positive definite S (lower triangle read). */
+static int cholesky6(const double *S, const double *r, double *a)
+{
+    double L[36], y[6];
+    int i, j, k;
     for (i = 0; i < 6; ++i) {
         for (j = 0; j <= i; ++j) {
             double acc = S[6 * i + j];
@@ -1230,39 +1173,92 @@ static int solve(const double *blk, double *udot)
     for (i = 5; i >= 0; --i) {
         double acc = y[i];
         for (k = i + 1; k < 6; ++k) {
-            acc -= L[6 * k + i] * udot[k];
+            acc -= L[6 * k + i] * a[k];
         }
-        udot[i] = acc / L[6 * i + i];
-    }
-    for (m = 0; m < NM; ++m) {
-        const double *B = blk + OFF_B + 12 * m;
-        const double *fp = blk + OFF_FP + 2 * m;
-        const double *Di = Dinv + 4 * m;
-        double r0 = fp[0], r1 = fp[1];
-        for (i = 0; i < 6; ++i) {
-            r0 -= B[2 * i] * udot[i];
-            r1 -= B[2 * i + 1] * udot[i];
-        }
-        udot[6 + 2 * m] = Di[0] * r0 + Di[1] * r1;
-        udot[7 + 2 * m] = Di[2] * r0 + Di[3] * r1;
+        a[i] = acc / L[6 * i + i];
     }
     return 0;
 }
 
-static int speeds_dot(const double *x, const double *u, const double *p, double *blk,
+/*
+ * Generalized accelerations without forming the blocks: every pendulum is eliminated in closed
+ * form (k_pend_red: a rank-one update of the hub system), the 6x6 hub system solved by
+ * Cholesky, then the angle accelerations follow (k_pend_acc). O(NM). generator/assemble.py.
+ */
+static int speeds_dot(const double *x, const double *u, const double *p, double *kin,
                       double *udot)
 {
-    blocks(x, u, p, blk);
-    return solve(blk, udot);
+    double hub[19], head[9], in[27], out[43], tri[21], S[36], r[6];
+    double keep[NM1][20];  /* per mode: K (2x6), k0 (2), then the hub accelerations */
+    int i, k, m;
+    hub_terms(x, u, hub, head);
+    for (i = 0; i < 7; ++i) {
+        kin[i] = hub[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        r[i] = u[i];  /* external force at the F_S origin and torque about it */
+    }
+    dry_inputs(p, head, in);
+    k_rigid(in, out);
+    for (i = 0; i < 21; ++i) {
+        tri[i] = out[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        r[i] += out[21 + i];
+    }
+    for (k = 0; k < NT; ++k) {
+        tank_inputs(TANKS + k, p, head, in);
+        k_rigid(in, out);
+        for (i = 0; i < 21; ++i) {
+            tri[i] += out[i];
+        }
+        for (i = 0; i < 6; ++i) {
+            r[i] += out[21 + i];
+        }
+    }
+    for (m = 0; m < NM; ++m) {
+        mode_inputs(m, x, u, p, head, in);
+        k_pend_red(in, out);
+        /* the test of the block solve on D = m G: det D / D_22^2 = cos^2(theta_z) stops within
+           ~1e-6 rad of the joint singularity, and a zero mass fails it too */
+        {
+            const double mm = in[9] * in[9];
+            if (!(mm * out[41] > 1e-12 * mm * out[42] * out[42])) {
+                return -1;
+            }
+        }
+        for (i = 0; i < 21; ++i) {
+            tri[i] += out[i];
+        }
+        for (i = 0; i < 6; ++i) {
+            r[i] += out[21 + i];
+        }
+        for (i = 0; i < 14; ++i) {
+            keep[m][i] = out[27 + i];
+        }
+    }
+    for (i = 0; i < 21; ++i) {
+        S[6 * TRI_I[i] + TRI_J[i]] = tri[i];
+    }
+    if (cholesky6(S, r, udot) != 0) {
+        return -1;
+    }
+    for (m = 0; m < NM; ++m) {
+        for (i = 0; i < 6; ++i) {
+            keep[m][14 + i] = udot[i];
+        }
+        k_pend_acc(keep[m], udot + 6 + 2 * m);
+    }
+    return 0;
 }
 
 int three_tank_xdot(const double *x, const double *u, const double *p, double *xdot)
 {
-    double blk[NBLK], udot[THREE_TANK_N_SPEEDS];
+    double kin[7], udot[THREE_TANK_N_SPEEDS];
     int i;
-    const int status = speeds_dot(x, u, p, blk, udot);
+    const int status = speeds_dot(x, u, p, kin, udot);
     for (i = 0; i < 7; ++i) {
-        xdot[i] = blk[OFF_KIN + i];
+        xdot[i] = kin[i];
     }
     for (i = 0; i < 6; ++i) {
         xdot[7 + i] = udot[i];
@@ -1276,442 +1272,58 @@ int three_tank_xdot(const double *x, const double *u, const double *p, double *x
 
 int three_tank_outputs(const double *x, const double *u, const double *p, double *y)
 {
-    double blk[NBLK], udot[THREE_TANK_N_SPEEDS];
-    const int status = speeds_dot(x, u, p, blk, udot);
-    {
-        const double C_ST_ox_00 = 0.9848077530122082;
-        const double C_ST_ox_01 = -0.17364817766693033;
-        const double C_ST_ox_02 = 0.0;
-        const double C_ST_ox_10 = 0.17364817766693036;
-        const double C_ST_ox_11 = 0.9848077530122082;
-        const double C_ST_ox_12 = 0.0;
-        const double C_ST_ox_20 = 0.0;
-        const double C_ST_ox_21 = 0.0;
-        const double C_ST_ox_22 = 1.0000000000000004;
-        const double rT_fuel_x = 0.4;
-        const double rT_fuel_y = 0.6;
-        const double rT_fuel_z = 0.0;
-        const double rT_hyd_x = 0.6;
-        const double rT_hyd_y = 0.0;
-        const double rT_hyd_z = -0.6;
-        const double rT_ox_x = 0.4;
-        const double rT_ox_y = -0.6;
-        const double rT_ox_z = 0.0;
-        const double m_dry = p[0];
-        const double r_DS_S_x = p[1];
-        const double r_DS_S_y = p[2];
-        const double r_DS_S_z = p[3];
-        const double I_dry_xx = p[4];
-        const double I_dry_yy = p[5];
-        const double I_dry_zz = p[6];
-        const double I_dry_xy = p[7];
-        const double I_dry_xz = p[8];
-        const double I_dry_yz = p[9];
-        const double dr_DS_S_x = p[10];
-        const double dr_DS_S_y = p[11];
-        const double dr_DS_S_z = p[12];
-        const double m0_fuel = p[16];
-        const double h0_fuel = p[17];
-        const double I0_xx_fuel = p[18];
-        const double I0_yy_fuel = p[19];
-        const double I0_zz_fuel = p[20];
-        const double dh0_fuel = p[21];
-        const double m_fuel_1 = p[23];
-        const double l_fuel_1 = p[24];
-        const double h_fuel_1 = p[25];
-        const double dl_fuel_1 = p[26];
-        const double dh_fuel_1 = p[28];
-        const double m0_ox = p[30];
-        const double h0_ox = p[31];
-        const double I0_xx_ox = p[32];
-        const double I0_yy_ox = p[33];
-        const double I0_zz_ox = p[34];
-        const double dh0_ox = p[35];
-        const double m_ox_1 = p[37];
-        const double l_ox_1 = p[38];
-        const double h_ox_1 = p[39];
-        const double dl_ox_1 = p[40];
-        const double dh_ox_1 = p[42];
-        const double m_ox_2 = p[44];
-        const double l_ox_2 = p[45];
-        const double h_ox_2 = p[46];
-        const double dl_ox_2 = p[47];
-        const double dh_ox_2 = p[49];
-        const double m0_hyd = p[51];
-        const double h0_hyd = p[52];
-        const double I0_xx_hyd = p[53];
-        const double I0_yy_hyd = p[54];
-        const double I0_zz_hyd = p[55];
-        const double dh0_hyd = p[56];
-        const double m_hyd_1 = p[58];
-        const double l_hyd_1 = p[59];
-        const double h_hyd_1 = p[60];
-        const double dl_hyd_1 = p[61];
-        const double dh_hyd_1 = p[63];
-        const double m_hyd_2 = p[65];
-        const double l_hyd_2 = p[66];
-        const double h_hyd_2 = p[67];
-        const double dl_hyd_2 = p[68];
-        const double dh_hyd_2 = p[70];
-        const double m_hyd_3 = p[72];
-        const double l_hyd_3 = p[73];
-        const double h_hyd_3 = p[74];
-        const double dl_hyd_3 = p[75];
-        const double dh_hyd_3 = p[77];
-        const double g_N_x = u[6];
-        const double g_N_y = u[7];
-        const double g_N_z = u[8];
-        const double dv_SN_S_x = udot[0];
-        const double dv_SN_S_y = udot[1];
-        const double dv_SN_S_z = udot[2];
-        const double domega_SN_S_x = udot[3];
-        const double domega_SN_S_y = udot[4];
-        const double domega_SN_S_z = udot[5];
-        const double r_SN_N_x = x[0];
-        const double r_SN_N_y = x[1];
-        const double r_SN_N_z = x[2];
-        const double q_SN_0 = x[3];
-        const double q_SN_1 = x[4];
-        const double q_SN_2 = x[5];
-        const double q_SN_3 = x[6];
-        const double v_SN_S_x = x[7];
-        const double v_SN_S_y = x[8];
-        const double v_SN_S_z = x[9];
-        const double omega_SN_S_x = x[10];
-        const double omega_SN_S_y = x[11];
-        const double omega_SN_S_z = x[12];
-        const double theta_y_fuel_1 = x[13];
-        const double theta_z_fuel_1 = x[14];
-        const double theta_y_ox_1 = x[15];
-        const double theta_z_ox_1 = x[16];
-        const double theta_y_ox_2 = x[17];
-        const double theta_z_ox_2 = x[18];
-        const double theta_y_hyd_1 = x[19];
-        const double theta_z_hyd_1 = x[20];
-        const double theta_y_hyd_2 = x[21];
-        const double theta_z_hyd_2 = x[22];
-        const double theta_y_hyd_3 = x[23];
-        const double theta_z_hyd_3 = x[24];
-        const double dtheta_y_fuel_1 = x[25];
-        const double dtheta_z_fuel_1 = x[26];
-        const double dtheta_y_ox_1 = x[27];
-        const double dtheta_z_ox_1 = x[28];
-        const double dtheta_y_ox_2 = x[29];
-        const double dtheta_z_ox_2 = x[30];
-        const double dtheta_y_hyd_1 = x[31];
-        const double dtheta_z_hyd_1 = x[32];
-        const double dtheta_y_hyd_2 = x[33];
-        const double dtheta_z_hyd_2 = x[34];
-        const double dtheta_y_hyd_3 = x[35];
-        const double dtheta_z_hyd_3 = x[36];
-        const double qn0 = q_SN_0/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-        const double qn1 = q_SN_1/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-        const double qn2 = q_SN_2/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-        const double qn3 = q_SN_3/sqrt((q_SN_0*q_SN_0) + (q_SN_1*q_SN_1) + (q_SN_2*q_SN_2) + (q_SN_3*q_SN_3));
-        const double C_NS_00 = -2*(qn2*qn2) - 2*(qn3*qn3) + 1;
-        const double C_NS_01 = -2*qn0*qn3 + 2*qn1*qn2;
-        const double C_NS_02 = 2*qn0*qn2 + 2*qn1*qn3;
-        const double C_NS_10 = 2*qn0*qn3 + 2*qn1*qn2;
-        const double C_NS_11 = -2*(qn1*qn1) - 2*(qn3*qn3) + 1;
-        const double C_NS_12 = -2*qn0*qn1 + 2*qn2*qn3;
-        const double C_NS_20 = -2*qn0*qn2 + 2*qn1*qn3;
-        const double C_NS_21 = 2*qn0*qn1 + 2*qn2*qn3;
-        const double C_NS_22 = -2*(qn1*qn1) - 2*(qn2*qn2) + 1;
-        const double g_S_x = C_NS_00*g_N_x + C_NS_10*g_N_y + C_NS_20*g_N_z;
-        const double g_S_y = C_NS_01*g_N_x + C_NS_11*g_N_y + C_NS_21*g_N_z;
-        const double g_S_z = C_NS_02*g_N_x + C_NS_12*g_N_y + C_NS_22*g_N_z;
-        const double o_c0 = m0_fuel + m0_hyd + m0_ox + m_dry + m_fuel_1 + m_hyd_1 + m_hyd_2 + m_hyd_3 + m_ox_1 + m_ox_2;
-        const double o_c1 = (1.0/(o_c0));
-        const double o_c2 = h0_fuel + rT_fuel_x;
-        const double o_c3 = h0_hyd + rT_hyd_x;
-        const double o_c4 = C_ST_ox_00*h0_ox + rT_ox_x;
-        const double o_c5 = cos(theta_y_fuel_1);
-        const double o_c6 = cos(theta_z_fuel_1);
-        const double o_c7 = l_fuel_1*o_c6;
-        const double o_c8 = o_c5*o_c7;
-        const double o_c9 = h_fuel_1 - o_c8 + rT_fuel_x;
-        const double o_c10 = cos(theta_y_hyd_1);
-        const double o_c11 = cos(theta_z_hyd_1);
-        const double o_c12 = l_hyd_1*o_c11;
-        const double o_c13 = o_c10*o_c12;
-        const double o_c14 = h_hyd_1 - o_c13 + rT_hyd_x;
-        const double o_c15 = cos(theta_y_hyd_2);
-        const double o_c16 = cos(theta_z_hyd_2);
-        const double o_c17 = l_hyd_2*o_c16;
-        const double o_c18 = o_c15*o_c17;
-        const double o_c19 = h_hyd_2 - o_c18 + rT_hyd_x;
-        const double o_c20 = cos(theta_y_hyd_3);
-        const double o_c21 = cos(theta_z_hyd_3);
-        const double o_c22 = l_hyd_3*o_c21;
-        const double o_c23 = o_c20*o_c22;
-        const double o_c24 = h_hyd_3 - o_c23 + rT_hyd_x;
-        const double o_c25 = sin(theta_z_ox_1);
-        const double o_c26 = cos(theta_y_ox_1);
-        const double o_c27 = cos(theta_z_ox_1);
-        const double o_c28 = o_c26*o_c27;
-        const double o_c29 = sin(theta_y_ox_1);
-        const double o_c30 = o_c27*o_c29;
-        const double o_c31 = C_ST_ox_00*o_c28 + C_ST_ox_01*o_c25 - C_ST_ox_02*o_c30;
-        const double o_c32 = C_ST_ox_00*h_ox_1 - l_ox_1*o_c31 + rT_ox_x;
-        const double o_c33 = sin(theta_z_ox_2);
-        const double o_c34 = cos(theta_y_ox_2);
-        const double o_c35 = cos(theta_z_ox_2);
-        const double o_c36 = o_c34*o_c35;
-        const double o_c37 = sin(theta_y_ox_2);
-        const double o_c38 = o_c35*o_c37;
-        const double o_c39 = C_ST_ox_00*o_c36 + C_ST_ox_01*o_c33 - C_ST_ox_02*o_c38;
-        const double o_c40 = C_ST_ox_00*h_ox_2 - l_ox_2*o_c39 + rT_ox_x;
-        const double o_c41 = m0_fuel*o_c2 + m0_hyd*o_c3 + m0_ox*o_c4 + m_dry*r_DS_S_x + m_fuel_1*o_c9 + m_hyd_1*o_c14 + m_hyd_2*o_c19 + m_hyd_3*o_c24 + m_ox_1*o_c32 + m_ox_2*o_c40;
-        const double o_c42 = o_c1*o_c41;
-        const double o_c43 = C_ST_ox_10*h0_ox + rT_ox_y;
-        const double o_c44 = sin(theta_z_fuel_1);
-        const double o_c45 = l_fuel_1*o_c44;
-        const double o_c46 = o_c45 - rT_fuel_y;
-        const double o_c47 = -o_c46;
-        const double o_c48 = -rT_hyd_y;
-        const double o_c49 = sin(theta_z_hyd_1);
-        const double o_c50 = l_hyd_1*o_c49;
-        const double o_c51 = o_c48 + o_c50;
-        const double o_c52 = -o_c51;
-        const double o_c53 = sin(theta_z_hyd_2);
-        const double o_c54 = l_hyd_2*o_c53;
-        const double o_c55 = o_c48 + o_c54;
-        const double o_c56 = -o_c55;
-        const double o_c57 = sin(theta_z_hyd_3);
-        const double o_c58 = l_hyd_3*o_c57;
-        const double o_c59 = o_c48 + o_c58;
-        const double o_c60 = -o_c59;
-        const double o_c61 = C_ST_ox_10*o_c28 + C_ST_ox_11*o_c25 - C_ST_ox_12*o_c30;
-        const double o_c62 = C_ST_ox_10*h_ox_1 - l_ox_1*o_c61 + rT_ox_y;
-        const double o_c63 = C_ST_ox_10*o_c36 + C_ST_ox_11*o_c33 - C_ST_ox_12*o_c38;
-        const double o_c64 = C_ST_ox_10*h_ox_2 - l_ox_2*o_c63 + rT_ox_y;
-        const double o_c65 = m0_fuel*rT_fuel_y + m0_hyd*rT_hyd_y + m0_ox*o_c43 + m_dry*r_DS_S_y + m_fuel_1*o_c47 + m_hyd_1*o_c52 + m_hyd_2*o_c56 + m_hyd_3*o_c60 + m_ox_1*o_c62 + m_ox_2*o_c64;
-        const double o_c66 = o_c1*o_c65;
-        const double o_c67 = C_ST_ox_20*h0_ox + rT_ox_z;
-        const double o_c68 = sin(theta_y_fuel_1);
-        const double o_c69 = o_c68*o_c7;
-        const double o_c70 = o_c69 + rT_fuel_z;
-        const double o_c71 = sin(theta_y_hyd_1);
-        const double o_c72 = o_c12*o_c71;
-        const double o_c73 = o_c72 + rT_hyd_z;
-        const double o_c74 = sin(theta_y_hyd_2);
-        const double o_c75 = o_c17*o_c74;
-        const double o_c76 = o_c75 + rT_hyd_z;
-        const double o_c77 = sin(theta_y_hyd_3);
-        const double o_c78 = o_c22*o_c77;
-        const double o_c79 = o_c78 + rT_hyd_z;
-        const double o_c80 = C_ST_ox_20*o_c28 + C_ST_ox_21*o_c25 - C_ST_ox_22*o_c30;
-        const double o_c81 = C_ST_ox_20*h_ox_1 - l_ox_1*o_c80 + rT_ox_z;
-        const double o_c82 = C_ST_ox_20*o_c36 + C_ST_ox_21*o_c33 - C_ST_ox_22*o_c38;
-        const double o_c83 = C_ST_ox_20*h_ox_2 - l_ox_2*o_c82 + rT_ox_z;
-        const double o_c84 = m0_fuel*rT_fuel_z + m0_hyd*rT_hyd_z + m0_ox*o_c67 + m_dry*r_DS_S_z + m_fuel_1*o_c70 + m_hyd_1*o_c73 + m_hyd_2*o_c76 + m_hyd_3*o_c79 + m_ox_1*o_c81 + m_ox_2*o_c83;
-        const double o_c85 = o_c1*o_c84;
-        const double o_c86 = (1.0/2.0)*(omega_SN_S_x*omega_SN_S_x);
-        const double o_c87 = (1.0/2.0)*(omega_SN_S_y*omega_SN_S_y);
-        const double o_c88 = (1.0/2.0)*(omega_SN_S_z*omega_SN_S_z);
-        const double o_c89 = I_dry_xx*omega_SN_S_x + I_dry_xy*omega_SN_S_y + I_dry_xz*omega_SN_S_z;
-        const double o_c90 = (1.0/2.0)*omega_SN_S_x;
-        const double o_c91 = I_dry_xy*omega_SN_S_x + I_dry_yy*omega_SN_S_y + I_dry_yz*omega_SN_S_z;
-        const double o_c92 = (1.0/2.0)*omega_SN_S_y;
-        const double o_c93 = I_dry_xz*omega_SN_S_x + I_dry_yz*omega_SN_S_y + I_dry_zz*omega_SN_S_z;
-        const double o_c94 = (1.0/2.0)*omega_SN_S_z;
-        const double o_c95 = dr_DS_S_x + omega_SN_S_y*r_DS_S_z - omega_SN_S_z*r_DS_S_y + v_SN_S_x;
-        const double o_c96 = dr_DS_S_y - omega_SN_S_x*r_DS_S_z + omega_SN_S_z*r_DS_S_x + v_SN_S_y;
-        const double o_c97 = dr_DS_S_z + omega_SN_S_x*r_DS_S_y - omega_SN_S_y*r_DS_S_x + v_SN_S_z;
-        const double o_c98 = dh0_fuel + omega_SN_S_y*rT_fuel_z - omega_SN_S_z*rT_fuel_y + v_SN_S_x;
-        const double o_c99 = omega_SN_S_x*rT_fuel_y;
-        const double o_c100 = -o_c2*omega_SN_S_y + o_c99 + v_SN_S_z;
-        const double o_c101 = omega_SN_S_x*rT_fuel_z;
-        const double o_c102 = -o_c101 + o_c2*omega_SN_S_z + v_SN_S_y;
-        const double o_c103 = dh0_hyd + omega_SN_S_y*rT_hyd_z - omega_SN_S_z*rT_hyd_y + v_SN_S_x;
-        const double o_c104 = omega_SN_S_x*rT_hyd_y;
-        const double o_c105 = o_c104 - o_c3*omega_SN_S_y + v_SN_S_z;
-        const double o_c106 = omega_SN_S_x*rT_hyd_z;
-        const double o_c107 = -o_c106 + o_c3*omega_SN_S_z + v_SN_S_y;
-        const double o_c108 = C_ST_ox_00*I0_xx_ox;
-        const double o_c109 = C_ST_ox_01*I0_yy_ox;
-        const double o_c110 = C_ST_ox_02*I0_zz_ox;
-        const double o_c111 = C_ST_ox_10*o_c108 + C_ST_ox_11*o_c109 + C_ST_ox_12*o_c110;
-        const double o_c112 = C_ST_ox_20*o_c108 + C_ST_ox_21*o_c109 + C_ST_ox_22*o_c110;
-        const double o_c113 = o_c111*omega_SN_S_y + o_c112*omega_SN_S_z + omega_SN_S_x*((C_ST_ox_00*C_ST_ox_00)*I0_xx_ox + (C_ST_ox_01*C_ST_ox_01)*I0_yy_ox + (C_ST_ox_02*C_ST_ox_02)*I0_zz_ox);
-        const double o_c114 = C_ST_ox_10*C_ST_ox_20*I0_xx_ox + C_ST_ox_11*C_ST_ox_21*I0_yy_ox + C_ST_ox_12*C_ST_ox_22*I0_zz_ox;
-        const double o_c115 = o_c111*omega_SN_S_x + o_c114*omega_SN_S_z + omega_SN_S_y*((C_ST_ox_10*C_ST_ox_10)*I0_xx_ox + (C_ST_ox_11*C_ST_ox_11)*I0_yy_ox + (C_ST_ox_12*C_ST_ox_12)*I0_zz_ox);
-        const double o_c116 = o_c112*omega_SN_S_x + o_c114*omega_SN_S_y + omega_SN_S_z*((C_ST_ox_20*C_ST_ox_20)*I0_xx_ox + (C_ST_ox_21*C_ST_ox_21)*I0_yy_ox + (C_ST_ox_22*C_ST_ox_22)*I0_zz_ox);
-        const double o_c117 = C_ST_ox_00*dh0_ox - o_c43*omega_SN_S_z + o_c67*omega_SN_S_y + v_SN_S_x;
-        const double o_c118 = C_ST_ox_10*dh0_ox + o_c4*omega_SN_S_z - o_c67*omega_SN_S_x + v_SN_S_y;
-        const double o_c119 = C_ST_ox_20*dh0_ox - o_c4*omega_SN_S_y + o_c43*omega_SN_S_x + v_SN_S_z;
-        const double o_c120 = -v_SN_S_y;
-        const double o_c121 = dl_fuel_1*o_c44 + dtheta_z_fuel_1*o_c7;
-        const double o_c122 = -o_c120 - o_c121 - o_c70*omega_SN_S_x + o_c9*omega_SN_S_z;
-        const double o_c123 = dl_fuel_1*o_c6;
-        const double o_c124 = dtheta_z_fuel_1*o_c45;
-        const double o_c125 = dh_fuel_1 + dtheta_y_fuel_1*o_c69 - o_c123*o_c5 + o_c124*o_c5;
-        const double o_c126 = o_c125 - o_c47*omega_SN_S_z + o_c70*omega_SN_S_y + v_SN_S_x;
-        const double o_c127 = dtheta_y_fuel_1*o_c8 + o_c123*o_c68 - o_c124*o_c68;
-        const double o_c128 = o_c127 + o_c47*omega_SN_S_x - o_c9*omega_SN_S_y + v_SN_S_z;
-        const double o_c129 = dl_hyd_1*o_c49 + dtheta_z_hyd_1*o_c12;
-        const double o_c130 = -o_c120 - o_c129 + o_c14*omega_SN_S_z - o_c73*omega_SN_S_x;
-        const double o_c131 = dl_hyd_1*o_c11;
-        const double o_c132 = dtheta_z_hyd_1*o_c50;
-        const double o_c133 = dh_hyd_1 + dtheta_y_hyd_1*o_c72 - o_c10*o_c131 + o_c10*o_c132;
-        const double o_c134 = o_c133 - o_c52*omega_SN_S_z + o_c73*omega_SN_S_y + v_SN_S_x;
-        const double o_c135 = dtheta_y_hyd_1*o_c13 + o_c131*o_c71 - o_c132*o_c71;
-        const double o_c136 = o_c135 - o_c14*omega_SN_S_y + o_c52*omega_SN_S_x + v_SN_S_z;
-        const double o_c137 = dl_hyd_2*o_c53 + dtheta_z_hyd_2*o_c17;
-        const double o_c138 = -o_c120 - o_c137 + o_c19*omega_SN_S_z - o_c76*omega_SN_S_x;
-        const double o_c139 = dl_hyd_2*o_c16;
-        const double o_c140 = dtheta_z_hyd_2*o_c54;
-        const double o_c141 = dh_hyd_2 + dtheta_y_hyd_2*o_c75 - o_c139*o_c15 + o_c140*o_c15;
-        const double o_c142 = o_c141 - o_c56*omega_SN_S_z + o_c76*omega_SN_S_y + v_SN_S_x;
-        const double o_c143 = dtheta_y_hyd_2*o_c18 + o_c139*o_c74 - o_c140*o_c74;
-        const double o_c144 = o_c143 - o_c19*omega_SN_S_y + o_c56*omega_SN_S_x + v_SN_S_z;
-        const double o_c145 = dl_hyd_3*o_c57 + dtheta_z_hyd_3*o_c22;
-        const double o_c146 = -o_c120 - o_c145 + o_c24*omega_SN_S_z - o_c79*omega_SN_S_x;
-        const double o_c147 = dl_hyd_3*o_c21;
-        const double o_c148 = dtheta_z_hyd_3*o_c58;
-        const double o_c149 = dh_hyd_3 + dtheta_y_hyd_3*o_c78 - o_c147*o_c20 + o_c148*o_c20;
-        const double o_c150 = o_c149 - o_c60*omega_SN_S_z + o_c79*omega_SN_S_y + v_SN_S_x;
-        const double o_c151 = dtheta_y_hyd_3*o_c23 + o_c147*o_c77 - o_c148*o_c77;
-        const double o_c152 = o_c151 - o_c24*omega_SN_S_y + o_c60*omega_SN_S_x + v_SN_S_z;
-        const double o_c153 = dl_ox_1*o_c31;
-        const double o_c154 = dtheta_y_ox_1*o_c30;
-        const double o_c155 = dtheta_z_ox_1*o_c25*o_c26;
-        const double o_c156 = dtheta_y_ox_1*o_c28;
-        const double o_c157 = l_ox_1*(-C_ST_ox_00*o_c154 - C_ST_ox_00*o_c155 + C_ST_ox_01*dtheta_z_ox_1*o_c27 + C_ST_ox_02*dtheta_z_ox_1*o_c25*o_c29 - C_ST_ox_02*o_c156);
-        const double o_c158 = C_ST_ox_00*dh_ox_1 - o_c153 - o_c157 - o_c62*omega_SN_S_z + o_c81*omega_SN_S_y + v_SN_S_x;
-        const double o_c159 = dl_ox_1*o_c61;
-        const double o_c160 = l_ox_1*(-C_ST_ox_10*o_c154 - C_ST_ox_10*o_c155 + C_ST_ox_11*dtheta_z_ox_1*o_c27 + C_ST_ox_12*dtheta_z_ox_1*o_c25*o_c29 - C_ST_ox_12*o_c156);
-        const double o_c161 = C_ST_ox_10*dh_ox_1 - o_c159 - o_c160 + o_c32*omega_SN_S_z - o_c81*omega_SN_S_x + v_SN_S_y;
-        const double o_c162 = dl_ox_1*o_c80;
-        const double o_c163 = l_ox_1*(-C_ST_ox_20*o_c154 - C_ST_ox_20*o_c155 + C_ST_ox_21*dtheta_z_ox_1*o_c27 + C_ST_ox_22*dtheta_z_ox_1*o_c25*o_c29 - C_ST_ox_22*o_c156);
-        const double o_c164 = C_ST_ox_20*dh_ox_1 - o_c162 - o_c163 - o_c32*omega_SN_S_y + o_c62*omega_SN_S_x + v_SN_S_z;
-        const double o_c165 = dl_ox_2*o_c39;
-        const double o_c166 = dtheta_y_ox_2*o_c38;
-        const double o_c167 = dtheta_z_ox_2*o_c33*o_c34;
-        const double o_c168 = dtheta_y_ox_2*o_c36;
-        const double o_c169 = l_ox_2*(-C_ST_ox_00*o_c166 - C_ST_ox_00*o_c167 + C_ST_ox_01*dtheta_z_ox_2*o_c35 + C_ST_ox_02*dtheta_z_ox_2*o_c33*o_c37 - C_ST_ox_02*o_c168);
-        const double o_c170 = C_ST_ox_00*dh_ox_2 - o_c165 - o_c169 - o_c64*omega_SN_S_z + o_c83*omega_SN_S_y + v_SN_S_x;
-        const double o_c171 = dl_ox_2*o_c63;
-        const double o_c172 = l_ox_2*(-C_ST_ox_10*o_c166 - C_ST_ox_10*o_c167 + C_ST_ox_11*dtheta_z_ox_2*o_c35 + C_ST_ox_12*dtheta_z_ox_2*o_c33*o_c37 - C_ST_ox_12*o_c168);
-        const double o_c173 = C_ST_ox_10*dh_ox_2 - o_c171 - o_c172 + o_c40*omega_SN_S_z - o_c83*omega_SN_S_x + v_SN_S_y;
-        const double o_c174 = dl_ox_2*o_c82;
-        const double o_c175 = l_ox_2*(-C_ST_ox_20*o_c166 - C_ST_ox_20*o_c167 + C_ST_ox_21*dtheta_z_ox_2*o_c35 + C_ST_ox_22*dtheta_z_ox_2*o_c33*o_c37 - C_ST_ox_22*o_c168);
-        const double o_c176 = C_ST_ox_20*dh_ox_2 - o_c174 - o_c175 - o_c40*omega_SN_S_y + o_c64*omega_SN_S_x + v_SN_S_z;
-        const double o_c177 = m0_fuel*o_c102 + m0_hyd*o_c107 + m0_ox*o_c118 + m_dry*o_c96 + m_fuel_1*o_c122 + m_hyd_1*o_c130 + m_hyd_2*o_c138 + m_hyd_3*o_c146 + m_ox_1*o_c161 + m_ox_2*o_c173;
-        const double o_c178 = m0_fuel*o_c98 + m0_hyd*o_c103 + m0_ox*o_c117 + m_dry*o_c95 + m_fuel_1*o_c126 + m_hyd_1*o_c134 + m_hyd_2*o_c142 + m_hyd_3*o_c150 + m_ox_1*o_c158 + m_ox_2*o_c170;
-        const double o_c179 = m0_fuel*o_c100 + m0_hyd*o_c105 + m0_ox*o_c119 + m_dry*o_c97 + m_fuel_1*o_c128 + m_hyd_1*o_c136 + m_hyd_2*o_c144 + m_hyd_3*o_c152 + m_ox_1*o_c164 + m_ox_2*o_c176;
-        const double o_c180 = -o_c66;
-        const double o_c181 = o_c180 + rT_fuel_y;
-        const double o_c182 = -o_c85;
-        const double o_c183 = o_c182 + rT_fuel_z;
-        const double o_c184 = o_c180 + rT_hyd_y;
-        const double o_c185 = o_c182 + rT_hyd_z;
-        const double o_c186 = o_c180 + o_c43;
-        const double o_c187 = o_c182 + o_c67;
-        const double o_c188 = o_c180 + r_DS_S_y;
-        const double o_c189 = o_c182 + r_DS_S_z;
-        const double o_c190 = o_c182 + o_c70;
-        const double o_c191 = -o_c46 - o_c66;
-        const double o_c192 = o_c182 + o_c73;
-        const double o_c193 = -o_c51 - o_c66;
-        const double o_c194 = o_c182 + o_c76;
-        const double o_c195 = -o_c55 - o_c66;
-        const double o_c196 = o_c182 + o_c79;
-        const double o_c197 = -o_c59 - o_c66;
-        const double o_c198 = o_c180 + o_c62;
-        const double o_c199 = o_c182 + o_c81;
-        const double o_c200 = o_c180 + o_c64;
-        const double o_c201 = o_c182 + o_c83;
-        const double o_c202 = I0_xx_fuel*omega_SN_S_x + I0_xx_hyd*omega_SN_S_x + m0_fuel*(o_c100*o_c181 - o_c102*o_c183) + m0_hyd*(o_c105*o_c184 - o_c107*o_c185) + m0_ox*(-o_c118*o_c187 + o_c119*o_c186) + m_dry*(o_c188*o_c97 - o_c189*o_c96) + m_fuel_1*(-o_c122*o_c190 + o_c128*o_c191) + m_hyd_1*(-o_c130*o_c192 + o_c136*o_c193) + m_hyd_2*(-o_c138*o_c194 + o_c144*o_c195) + m_hyd_3*(-o_c146*o_c196 + o_c152*o_c197) + m_ox_1*(-o_c161*o_c199 + o_c164*o_c198) + m_ox_2*(-o_c173*o_c201 + o_c176*o_c200) + o_c113 + o_c89;
-        const double o_c203 = -o_c42;
-        const double o_c204 = o_c2 + o_c203;
-        const double o_c205 = o_c203 + o_c3;
-        const double o_c206 = o_c203 + o_c4;
-        const double o_c207 = o_c203 + r_DS_S_x;
-        const double o_c208 = o_c203 + o_c9;
-        const double o_c209 = o_c14 + o_c203;
-        const double o_c210 = o_c19 + o_c203;
-        const double o_c211 = o_c203 + o_c24;
-        const double o_c212 = o_c203 + o_c32;
-        const double o_c213 = o_c203 + o_c40;
-        const double o_c214 = I0_zz_fuel*omega_SN_S_z + I0_zz_hyd*omega_SN_S_z + m0_fuel*(o_c102*o_c204 - o_c181*o_c98) + m0_hyd*(-o_c103*o_c184 + o_c107*o_c205) + m0_ox*(-o_c117*o_c186 + o_c118*o_c206) + m_dry*(-o_c188*o_c95 + o_c207*o_c96) + m_fuel_1*(o_c122*o_c208 - o_c126*o_c191) + m_hyd_1*(o_c130*o_c209 - o_c134*o_c193) + m_hyd_2*(o_c138*o_c210 - o_c142*o_c195) + m_hyd_3*(o_c146*o_c211 - o_c150*o_c197) + m_ox_1*(-o_c158*o_c198 + o_c161*o_c212) + m_ox_2*(-o_c170*o_c200 + o_c173*o_c213) + o_c116 + o_c93;
-        const double o_c215 = I0_yy_fuel*omega_SN_S_y + I0_yy_hyd*omega_SN_S_y + m0_fuel*(-o_c100*o_c204 + o_c183*o_c98) + m0_hyd*(o_c103*o_c185 - o_c105*o_c205) + m0_ox*(o_c117*o_c187 - o_c119*o_c206) + m_dry*(o_c189*o_c95 - o_c207*o_c97) + m_fuel_1*(o_c126*o_c190 - o_c128*o_c208) + m_hyd_1*(o_c134*o_c192 - o_c136*o_c209) + m_hyd_2*(o_c142*o_c194 - o_c144*o_c210) + m_hyd_3*(o_c150*o_c196 - o_c152*o_c211) + m_ox_1*(o_c158*o_c199 - o_c164*o_c212) + m_ox_2*(o_c170*o_c201 - o_c176*o_c213) + o_c115 + o_c91;
-        const double o_c216 = dv_SN_S_x - g_S_x + omega_SN_S_y*v_SN_S_z - omega_SN_S_z*v_SN_S_y;
-        const double o_c217 = omega_SN_S_x*v_SN_S_z;
-        const double o_c218 = dv_SN_S_z - g_S_z + omega_SN_S_x*v_SN_S_y - omega_SN_S_y*v_SN_S_x;
-        const double o_c219 = omega_SN_S_x*rT_ox_y - omega_SN_S_y*rT_ox_x;
-        const double o_c220 = -omega_SN_S_x*rT_ox_z + omega_SN_S_z*rT_ox_x;
-        const double o_c221 = omega_SN_S_y*rT_ox_z - omega_SN_S_z*rT_ox_y;
-
-        y[0] = o_c0;
-        y[1] = o_c42;
-        y[2] = o_c66;
-        y[3] = o_c85;
-        y[4] = I0_xx_fuel*o_c86 + I0_xx_hyd*o_c86 + I0_yy_fuel*o_c87 + I0_yy_hyd*o_c87 + I0_zz_fuel*o_c88 + I0_zz_hyd*o_c88 + (1.0/2.0)*m0_fuel*((o_c100*o_c100) + (o_c102*o_c102) + (o_c98*o_c98)) + (1.0/2.0)*m0_hyd*((o_c103*o_c103) + (o_c105*o_c105) + (o_c107*o_c107)) + (1.0/2.0)*m0_ox*((o_c117*o_c117) + (o_c118*o_c118) + (o_c119*o_c119)) + (1.0/2.0)*m_dry*((o_c95*o_c95) + (o_c96*o_c96) + (o_c97*o_c97)) + (1.0/2.0)*m_fuel_1*((o_c122*o_c122) + (o_c126*o_c126) + (o_c128*o_c128)) + (1.0/2.0)*m_hyd_1*((o_c130*o_c130) + (o_c134*o_c134) + (o_c136*o_c136)) + (1.0/2.0)*m_hyd_2*((o_c138*o_c138) + (o_c142*o_c142) + (o_c144*o_c144)) + (1.0/2.0)*m_hyd_3*((o_c146*o_c146) + (o_c150*o_c150) + (o_c152*o_c152)) + (1.0/2.0)*m_ox_1*((o_c158*o_c158) + (o_c161*o_c161) + (o_c164*o_c164)) + (1.0/2.0)*m_ox_2*((o_c170*o_c170) + (o_c173*o_c173) + (o_c176*o_c176)) + o_c113*o_c90 + o_c115*o_c92 + o_c116*o_c94 + o_c89*o_c90 + o_c91*o_c92 + o_c93*o_c94;
-        y[5] = -g_S_x*o_c41 - g_S_y*o_c65 - g_S_z*o_c84 - o_c0*(r_SN_N_x*(C_NS_00*g_S_x + C_NS_01*g_S_y + C_NS_02*g_S_z) + r_SN_N_y*(C_NS_10*g_S_x + C_NS_11*g_S_y + C_NS_12*g_S_z) + r_SN_N_z*(C_NS_20*g_S_x + C_NS_21*g_S_y + C_NS_22*g_S_z));
-        y[6] = C_NS_00*o_c178 + C_NS_01*o_c177 + C_NS_02*o_c179;
-        y[7] = C_NS_10*o_c178 + C_NS_11*o_c177 + C_NS_12*o_c179;
-        y[8] = C_NS_20*o_c178 + C_NS_21*o_c177 + C_NS_22*o_c179;
-        y[9] = C_NS_00*o_c202 + C_NS_01*o_c215 + C_NS_02*o_c214;
-        y[10] = C_NS_10*o_c202 + C_NS_11*o_c215 + C_NS_12*o_c214;
-        y[11] = C_NS_20*o_c202 + C_NS_21*o_c215 + C_NS_22*o_c214;
-        y[12] = o_c216;
-        y[13] = dv_SN_S_y - g_S_y - o_c217 + omega_SN_S_z*v_SN_S_x;
-        y[14] = o_c218;
-        y[15] = domega_SN_S_x;
-        y[16] = domega_SN_S_y;
-        y[17] = domega_SN_S_z;
-        y[18] = domega_SN_S_y*rT_fuel_z - domega_SN_S_z*rT_fuel_y + o_c216 + omega_SN_S_y*(o_c99 - omega_SN_S_y*rT_fuel_x) - omega_SN_S_z*(-o_c101 + omega_SN_S_z*rT_fuel_x);
-        y[19] = C_ST_ox_00*(domega_SN_S_y*rT_ox_z - domega_SN_S_z*rT_ox_y + o_c216 + o_c219*omega_SN_S_y - o_c220*omega_SN_S_z) + C_ST_ox_10*(-domega_SN_S_x*rT_ox_z + domega_SN_S_z*rT_ox_x + dv_SN_S_y - g_S_y - o_c217 - o_c219*omega_SN_S_x + o_c221*omega_SN_S_z + omega_SN_S_z*v_SN_S_x) + C_ST_ox_20*(domega_SN_S_x*rT_ox_y - domega_SN_S_y*rT_ox_x + o_c218 + o_c220*omega_SN_S_x - o_c221*omega_SN_S_y);
-        y[20] = domega_SN_S_y*rT_hyd_z - domega_SN_S_z*rT_hyd_y + o_c216 + omega_SN_S_y*(o_c104 - omega_SN_S_y*rT_hyd_x) - omega_SN_S_z*(-o_c106 + omega_SN_S_z*rT_hyd_x);
-        y[21] = theta_y_fuel_1;
-        y[22] = theta_z_fuel_1;
-        y[23] = o_c9;
-        y[24] = o_c47;
-        y[25] = o_c70;
-        y[26] = o_c125;
-        y[27] = -o_c121;
-        y[28] = o_c127;
-        y[29] = theta_y_ox_1;
-        y[30] = theta_z_ox_1;
-        y[31] = o_c32;
-        y[32] = o_c62;
-        y[33] = o_c81;
-        y[34] = C_ST_ox_00*dh_ox_1 - o_c153 - o_c157;
-        y[35] = C_ST_ox_10*dh_ox_1 - o_c159 - o_c160;
-        y[36] = C_ST_ox_20*dh_ox_1 - o_c162 - o_c163;
-        y[37] = theta_y_ox_2;
-        y[38] = theta_z_ox_2;
-        y[39] = o_c40;
-        y[40] = o_c64;
-        y[41] = o_c83;
-        y[42] = C_ST_ox_00*dh_ox_2 - o_c165 - o_c169;
-        y[43] = C_ST_ox_10*dh_ox_2 - o_c171 - o_c172;
-        y[44] = C_ST_ox_20*dh_ox_2 - o_c174 - o_c175;
-        y[45] = theta_y_hyd_1;
-        y[46] = theta_z_hyd_1;
-        y[47] = o_c14;
-        y[48] = o_c52;
-        y[49] = o_c73;
-        y[50] = o_c133;
-        y[51] = -o_c129;
-        y[52] = o_c135;
-        y[53] = theta_y_hyd_2;
-        y[54] = theta_z_hyd_2;
-        y[55] = o_c19;
-        y[56] = o_c56;
-        y[57] = o_c76;
-        y[58] = o_c141;
-        y[59] = -o_c137;
-        y[60] = o_c143;
-        y[61] = theta_y_hyd_3;
-        y[62] = theta_z_hyd_3;
-        y[63] = o_c24;
-        y[64] = o_c60;
-        y[65] = o_c79;
-        y[66] = o_c149;
-        y[67] = -o_c145;
-        y[68] = o_c151;
+    double kin[7], udot[THREE_TANK_N_SPEEDS];
+    double hub[19], head[9], in[41], out[27], sums[11];
+    const int status = speeds_dot(x, u, p, kin, udot);
+    int i, k, m;
+    hub_terms(x, u, hub, head);
+    dry_inputs(p, head, in);
+    k_rigid_out(in, sums);
+    for (k = 0; k < NT; ++k) {
+        tank_inputs(TANKS + k, p, head, in);
+        k_rigid_out(in, out);
+        for (i = 0; i < 11; ++i) {
+            sums[i] += out[i];
+        }
+    }
+    for (m = 0; m < NM; ++m) {
+        double *bob = y + 18 + NT + 8 * m;  /* angles, r_bob_S, v_bob_S */
+        mode_inputs(m, x, u, p, head, in);
+        k_pend_out(in, out);
+        for (i = 0; i < 11; ++i) {
+            sums[i] += out[i];
+        }
+        bob[0] = x[13 + 2 * m];
+        bob[1] = x[14 + 2 * m];
+        for (i = 0; i < 3; ++i) {
+            bob[2 + i] = in[12 + i];
+            bob[5 + i] = in[21 + i];
+        }
+    }
+    for (i = 0; i < 11; ++i) {
+        in[i] = sums[i];
+    }
+    for (i = 0; i < 3; ++i) {
+        in[11 + i] = x[i];
+        in[20 + i] = u[6 + i];
+    }
+    for (i = 0; i < 9; ++i) {
+        in[14 + i + (i >= 6 ? 3 : 0)] = head[i];  /* v, w, (g_N), g_S */
+        in[26 + i] = hub[10 + i];
+    }
+    for (i = 0; i < 6; ++i) {
+        in[35 + i] = udot[i];
+    }
+    k_out_hub(in, y);
+    for (k = 0; k < NT; ++k) {
+        for (i = 0; i < 3; ++i) {
+            in[i] = y[12 + i];
+            in[3 + i] = y[15 + i];
+            in[6 + i] = x[10 + i];
+            in[9 + i] = TANKS[k].r[i];
+            in[12 + i] = TANKS[k].C[3 * i];
+        }
+        k_out_tank(in, y + 18 + k);
     }
     return status;
 }

@@ -1,0 +1,202 @@
+"""Assembly of the per-body kernels into blocks, state derivative and outputs.
+
+`plan(spec)` is the vehicle's structure as plain, JSON-serialisable data (parameter offsets and
+placement of every tank, the tank and parameter offset of every mode); `assemble(...)` sums the
+kernels' contributions body by body, solves the arrowhead mass matrix
+(generator/structured_solve.py) and forms xdot and the outputs. It is generic over the scalar
+type: the CasADi emitter runs it on SX, tests on floats. templates/c/model.c.j2 runs the same
+steps in C over the same plan, printed as tables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from generator.bodies import TRI
+from generator.layout import build_layout
+from generator.spec import VehicleSpec
+from generator.structured_solve import cholesky_solve
+
+# parameter vector: dry block offsets (docs/conventions.md)
+P_DRY_M, P_DRY_R, P_DRY_I, P_DRY_DR, P_DRY_DDR = 0, 1, 4, 10, 13
+
+Call = Callable[[str, list], Sequence]
+
+
+def plan(spec: VehicleSpec) -> dict:
+    lay = build_layout(spec)
+    ip = {n: i for i, n in enumerate(lay.params)}
+    tanks = []
+    for tank in spec.tanks:
+        tanks.append({
+            "p": ip[f"m0_{tank.name}"],  # m0, h0, I0_xx, I0_yy, I0_zz, dh0, ddh0
+            "r": [float(v) for v in tank.position],
+            "C": [float(tank.dcm_ST[i][j]) for i in range(3) for j in range(3)],  # row-major
+            "aligned": bool(tank.axis_aligned),
+        })
+    modes = [{"tank": ref.tank, "p": ip[f"m_{ref.tag}"]}  # m, l, h, dl, ddl, dh, ddh
+             for ref in lay.modes]
+    return {"name": spec.name, "nx": len(lay.states), "nu": len(lay.inputs), "np": len(lay.params),
+            "ny": len(lay.outputs), "n_modes": lay.n_modes, "tanks": tanks, "modes": modes}
+
+
+@dataclass
+class Blocks:
+    A: list[list]  # 6x6 hub block
+    B: list[list[list]]  # per mode 6x2
+    D: list[list[list]]  # per mode 2x2
+    f_h: list
+    f_p: list[list]
+    kin: list  # r_dot_N (3), q_dot (4)
+
+
+def _rot(C: Sequence[float], v: Sequence) -> list:
+    return [C[3 * i] * v[0] + C[3 * i + 1] * v[1] + C[3 * i + 2] * v[2] for i in range(3)]
+
+
+def _tank_inertia(C: Sequence[float], d: Sequence) -> list:
+    """C diag(d) C^T as (xx, yy, zz, xy, xz, yz)."""
+    def e(i, j):
+        return C[3 * i] * d[0] * C[3 * j] + C[3 * i + 1] * d[1] * C[3 * j + 1] \
+            + C[3 * i + 2] * d[2] * C[3 * j + 2]
+    return [e(0, 0), e(1, 1), e(2, 2), e(0, 1), e(0, 2), e(1, 2)]
+
+
+def _fixed_liquid_inputs(tk: dict, p, head: list, zero) -> list:
+    m0, h0, ixx, iyy, izz, dh0, ddh0 = (p[tk["p"] + k] for k in range(7))
+    C = tk["C"]
+    xT = [C[0], C[3], C[6]]
+    c = [tk["r"][k] + h0 * xT[k] for k in range(3)]
+    if tk["aligned"]:
+        J = [ixx, iyy, izz, zero, zero, zero]
+    else:
+        J = _tank_inertia(C, (ixx, iyy, izz))
+    return head + [m0] + c + [dh0 * a for a in xT] + [ddh0 * a for a in xT] + J
+
+
+def _dry_inputs(p, head: list) -> list:
+    def sl(a, n):
+        return [p[a + k] for k in range(n)]
+    return head + [p[P_DRY_M]] + sl(P_DRY_R, 3) + sl(P_DRY_DR, 3) + sl(P_DRY_DDR, 3) \
+        + sl(P_DRY_I, 6)
+
+
+def _mode_inputs(pl: dict, j: int, md: dict, x, u, p, head: list, call: Call) -> tuple:
+    """Inputs of the pendulum kernels of mode j, and its bob position and relative velocity."""
+    n2 = 2 * pl["n_modes"]
+    tk = pl["tanks"][md["tank"]]
+    m, l_, h, dl, ddl, dh, ddh = (p[md["p"] + k] for k in range(7))
+    kin_T = call("pend_kin", [x[13 + 2 * j], x[14 + 2 * j], x[13 + n2 + 2 * j],
+                              x[14 + n2 + 2 * j], l_, h, dl, ddl, dh, ddh])
+    vecs = [[kin_T[3 * k + i] for i in range(3)] for k in range(5)]  # r, e1, e2, rd, ra
+    if not tk["aligned"]:
+        vecs = [_rot(tk["C"], vec) for vec in vecs]
+    r = [tk["r"][k] + vecs[0][k] for k in range(3)]
+    inp = head + [m, u[9 + 2 * j], u[10 + 2 * j]] + r + vecs[1] + vecs[2] + vecs[3] + vecs[4]
+    return inp, r, vecs[3]
+
+
+def _hub(x, u, call: Call) -> tuple[list, ...]:
+    v, w = [x[7 + k] for k in range(3)], [x[10 + k] for k in range(3)]
+    gN = [u[6 + k] for k in range(3)]
+    hub = call("hub", [x[3], x[4], x[5], x[6]] + v + w + gN)
+    return v, w, gN, list(hub[0:7]), list(hub[7:10]), list(hub[10:19])
+
+
+def blocks(pl: dict, x, u, p, call: Call, zero=0.0) -> Blocks:
+    """Mass-matrix blocks, forcing and kinematics, summed body by body."""
+    v, w, _gN, kin, g, _C = _hub(x, u, call)
+    head = v + w + g
+    tri = [zero] * 21
+    f_h = [u[k] for k in range(6)]  # external force at the F_S origin, torque about it
+
+    def add(acc, vals, off=0):
+        for k in range(len(acc)):
+            acc[k] = acc[k] + vals[off + k]
+
+    rigid_inputs = [_dry_inputs(p, head)]
+    rigid_inputs += [_fixed_liquid_inputs(tk, p, head, zero) for tk in pl["tanks"]]
+    for inp in rigid_inputs:
+        rc = call("rigid", inp)
+        add(tri, rc)
+        add(f_h, rc, 21)
+    B, D, f_p = [], [], []
+    for j, md in enumerate(pl["modes"]):
+        inp, _r, _rd = _mode_inputs(pl, j, md, x, u, p, head, call)
+        pc = call("pend", inp)
+        add(tri, pc)
+        B.append([[pc[21 + 2 * i], pc[22 + 2 * i]] for i in range(6)])
+        D.append([[pc[33], pc[34]], [pc[35], pc[36]]])
+        add(f_h, pc, 37)
+        f_p.append([pc[43], pc[44]])
+    A = [[zero] * 6 for _ in range(6)]
+    for k, (i, jj) in enumerate(TRI):
+        A[i][jj] = A[jj][i] = tri[k]
+    return Blocks(A, B, D, f_h, f_p, kin)
+
+
+def xdot(pl: dict, x, u, p, call: Call, sqrt: Callable, zero=0.0) -> tuple[list, list]:
+    """(xdot, generalized accelerations). Every pendulum is eliminated in closed form by its
+    `pend_red` kernel (generator/bodies.py), the 6x6 hub system solved by Cholesky, and the
+    angle accelerations follow from `pend_acc`: the block elimination of
+    generator/structured_solve.py with the per-pendulum algebra done symbolically."""
+    v, w, _gN, kin, g, _C = _hub(x, u, call)
+    head = v + w + g
+    tri = [zero] * 21
+    rhs = [u[k] for k in range(6)]
+
+    def add(acc, vals, off=0):
+        for k in range(len(acc)):
+            acc[k] = acc[k] + vals[off + k]
+
+    rigid_inputs = [_dry_inputs(p, head)]
+    rigid_inputs += [_fixed_liquid_inputs(tk, p, head, zero) for tk in pl["tanks"]]
+    for inp in rigid_inputs:
+        rc = call("rigid", inp)
+        add(tri, rc)
+        add(rhs, rc, 21)
+    keep = []
+    for j, md in enumerate(pl["modes"]):
+        inp, _r, _rd = _mode_inputs(pl, j, md, x, u, p, head, call)
+        pr = call("pend_red", inp)
+        add(tri, pr)
+        add(rhs, pr, 21)
+        keep.append([pr[27 + k] for k in range(14)])  # K, k0
+    A = [[zero] * 6 for _ in range(6)]
+    for k, (i, jj) in enumerate(TRI):
+        A[i][jj] = A[jj][i] = tri[k]
+    acc_h = cholesky_solve(A, rhs, sqrt)
+    acc_p = [a for kp in keep for a in call("pend_acc", kp + list(acc_h))]
+    n2 = 2 * pl["n_modes"]
+    udot = list(acc_h) + acc_p
+    return kin + list(acc_h) + [x[13 + n2 + k] for k in range(n2)] + acc_p, udot
+
+
+def outputs(pl: dict, x, u, p, udot: Sequence, call: Call, zero=0.0) -> list:
+    """Outputs in layout order (docs/conventions.md), given the generalized accelerations."""
+    v, w, gN, _kin, g, C = _hub(x, u, call)
+    head = v + w + g
+    sums = [zero] * 11
+
+    def add(vals):
+        for k in range(11):
+            sums[k] = sums[k] + vals[k]
+
+    add(call("rigid_out", _dry_inputs(p, head)))
+    for tk in pl["tanks"]:
+        add(call("rigid_out", _fixed_liquid_inputs(tk, p, head, zero)))
+    bobs = []
+    for j, md in enumerate(pl["modes"]):
+        inp, r, rd = _mode_inputs(pl, j, md, x, u, p, head, call)
+        add(call("pend_out", inp))
+        bobs.append([x[13 + 2 * j], x[14 + 2 * j]] + r + rd)
+    y = list(call("out_hub", sums + [x[0], x[1], x[2]] + v + w + gN + g + C
+                  + [udot[k] for k in range(6)]))
+    f_S, dw = y[12:15], y[15:18]
+    for tk in pl["tanks"]:
+        xT = [tk["C"][0], tk["C"][3], tk["C"][6]]
+        y += list(call("out_tank", f_S + dw + w + tk["r"] + xT))
+    for bob in bobs:
+        y += bob
+    return y

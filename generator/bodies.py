@@ -1,0 +1,245 @@
+"""Per-body Kane kernels: the equations are derived once per kind of body, not per vehicle.
+
+Kane's equations are sums over bodies of (partial velocity) . (active force - inertia force).
+The hub's generalized speeds (v_SN_S, omega_SN_S) are shared by all bodies and every pendulum
+owns its two angle rates, so each body adds to the hub block of the mass matrix and the hub
+forcing, and a pendulum also fills its own coupling block, 2x2 block and forcing. The kinds:
+
+- `pend_kin`: bob kinematics in tank axes, from sympy.physics.vector (position, partial
+  velocities wrt the angle rates, velocity and acceleration relative to the tank without the
+  angle accelerations);
+- `pend`, `rigid`: Kane terms of a point mass (the bob) and of a rigid body rotating with F_S
+  whose CoM moves relative to F_S (dry body, nonsloshing liquid), all in F_S components, with
+  position, rates and mass properties as kernel inputs;
+- `pend_out`, `rigid_out`: per-body sums for the outputs (mass, first moment, momenta, energy);
+- `hub`, `out_hub`, `out_tank`: attitude kinematics and gravity; outputs from the sums.
+
+Each kernel is small straight-line code (sympy cse) over named inputs. The emitters evaluate
+it once per body from tables (generator/assemble.py, templates/c/model.c.j2), so derivation
+time and code size do not grow with the vehicle and evaluation cost grows linearly.
+generator/kane.py (one KanesMethod for the whole vehicle) is the reference; tests compare them.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import sympy as sp
+import sympy.physics.mechanics as me
+from sympy.physics.vector import partial_velocity
+
+from generator.lower import Kernel
+
+# Input names of every kernel, in order (the C template and assemble.py fill them by position).
+PEND_KIN_IN = ("th_y", "th_z", "dth_y", "dth_z", "l", "h", "dl", "ddl", "dh", "ddh")
+# outputs: r, e1, e2, rd, ra (3 each, tank axes): bob relative to the tank origin, partial
+# velocities wrt the two angle rates, velocity and acceleration relative to the tank
+HUB_ACC = ("vx", "vy", "vz", "wx", "wy", "wz", "gx", "gy", "gz")
+PEND_IN = (*HUB_ACC, "m", "tau_y", "tau_z", "rx", "ry", "rz", "e1x", "e1y", "e1z",
+           "e2x", "e2y", "e2z", "rdx", "rdy", "rdz", "rax", "ray", "raz")
+# outputs: hub block lower triangle (21, row-major, i >= j), coupling 6x2 (12, row-major),
+# pendulum 2x2 (4), hub forcing (6), pendulum forcing (2)
+RIGID_IN = (*HUB_ACC, "m", "cx", "cy", "cz", "cdx", "cdy", "cdz", "cax", "cay", "caz",
+            "Jxx", "Jyy", "Jzz", "Jxy", "Jxz", "Jyz")
+# outputs: hub block lower triangle (21), hub forcing (6)
+# pend_red (same inputs as pend): the pendulum with its own accelerations eliminated, for xdot:
+# hub block lower triangle (21), hub right-hand side (6), back substitution K (12, 2x6 row-major)
+# and k0 (2) such that (ddth_y, ddth_z) = k0 - K (dv, dw), and det G and G_22 of the Gram matrix
+# G of e1, e2 (the joint-singularity check)
+PEND_ACC_IN = (*(f"K{i}{j}" for i in range(2) for j in range(6)), "k0", "k1",
+               "dvx", "dvy", "dvz", "dwx", "dwy", "dwz")
+# pend_acc output: the two angle accelerations, given the hub accelerations dv, dw
+# pend_out / rigid_out take the same inputs; outputs (SUMS): mass, m r (3), linear momentum (3),
+# kinetic energy, angular momentum about the F_S origin (3), all F_S components
+SUMS = 11
+HUB_IN = ("q0", "q1", "q2", "q3", "vx", "vy", "vz", "wx", "wy", "wz", "gNx", "gNy", "gNz")
+# outputs: r_dot_N (3), q_dot (4), g_S (3), C_NS (9, row-major)
+OUT_HUB_IN = ("sm", "smrx", "smry", "smrz", "spx", "spy", "spz", "ske", "shx", "shy", "shz",
+              "rNx", "rNy", "rNz", "vx", "vy", "vz", "wx", "wy", "wz", "gNx", "gNy", "gNz",
+              "gx", "gy", "gz", *(f"C{i}{j}" for i in range(3) for j in range(3)),
+              "dvx", "dvy", "dvz", "dwx", "dwy", "dwz")
+# outputs: m_total, com_S (3), KE, PE, p_N (3), H_N (3), f_S (3), domega_S (3)
+OUT_TANK_IN = ("fx", "fy", "fz", "dwx", "dwy", "dwz", "wx", "wy", "wz",
+               "rTx", "rTy", "rTz", "xTx", "xTy", "xTz")
+# output: a_axial (specific force along the tank axis at the tank origin)
+
+TRI = [(i, j) for i in range(6) for j in range(i + 1)]
+
+
+def _syms(names) -> list[sp.Symbol]:
+    return [sp.Symbol(n, real=True) for n in names]
+
+
+def _kernel(name: str, inputs: list[sp.Symbol], results) -> Kernel:
+    repl, reduced = sp.cse(list(results), symbols=sp.numbered_symbols(f"{name}_c"),
+                           order="canonical")
+    return Kernel(name, list(repl), list(reduced), inputs=list(inputs))
+
+
+def _hub_partials(r: sp.Matrix) -> list[sp.Matrix]:
+    """Partial velocities of a point at r (F_S comps) wrt v_SN_S and omega_SN_S components."""
+    e = sp.eye(3)
+    return [e[:, k] for k in range(3)] + [e[:, k].cross(r) for k in range(3)]
+
+
+def _point_force(v, w, g, m, r, rd, ra) -> sp.Matrix:
+    """Gravity minus the inertia force of a point mass at r moving relative to F_S with rd, ra
+    (ra without generalized accelerations): m (g - w x v - w x (w x r) - 2 w x rd - ra)."""
+    return m * (g - w.cross(v) - w.cross(w.cross(r)) - 2 * w.cross(rd) - ra)
+
+
+def _sums(v, w, m, r, rd, J=None) -> list[sp.Expr]:
+    v_abs = v + w.cross(r) + rd
+    ke = m * v_abs.dot(v_abs) / 2
+    h = m * r.cross(v_abs)
+    if J is not None:
+        ke += (w.T * J * w)[0] / 2
+        h += J * w
+    return [m, *(m * r), *(m * v_abs), ke, *h]
+
+
+def _pendulum_kinematics() -> Kernel:
+    t = me.dynamicsymbols._t
+    T = me.ReferenceFrame("T")
+    th_y, th_z, lf, hf = me.dynamicsymbols("th_y th_z l h")
+    x_B = (sp.cos(th_z) * sp.cos(th_y) * T.x + sp.sin(th_z) * T.y
+           - sp.cos(th_z) * sp.sin(th_y) * T.z)
+    r = hf * T.x - lf * x_B  # bob relative to the tank origin (docs/conventions.md)
+    rd = r.dt(T)
+    rdd = rd.dt(T)
+    s = _syms(PEND_KIN_IN)
+    # the angle accelerations are unknowns: rdd without them is the known remainder
+    plain = {
+        th_y.diff(t, 2): 0, th_z.diff(t, 2): 0, lf.diff(t, 2): s[7], hf.diff(t, 2): s[9],
+        th_y.diff(t): s[2], th_z.diff(t): s[3], lf.diff(t): s[6], hf.diff(t): s[8],
+        th_y: s[0], th_z: s[1], lf: s[4], hf: s[5],
+    }
+    e1, e2 = partial_velocity([rd], [th_y.diff(t), th_z.diff(t)], T)[0]
+
+    def comps(vec: me.Vector) -> list[sp.Expr]:
+        return [sp.sympify(c).xreplace(plain) for c in vec.to_matrix(T)]
+
+    return _kernel("pk", s, comps(r) + comps(e1) + comps(e2) + comps(rd) + comps(rdd))
+
+
+def _pendulum() -> tuple[Kernel, Kernel]:
+    s = _syms(PEND_IN)
+    v, w, g = sp.Matrix(s[0:3]), sp.Matrix(s[3:6]), sp.Matrix(s[6:9])
+    m, tau_y, tau_z = s[9:12]
+    r, e1, e2 = sp.Matrix(s[12:15]), sp.Matrix(s[15:18]), sp.Matrix(s[18:21])
+    rd, ra = sp.Matrix(s[21:24]), sp.Matrix(s[24:27])
+    pv = _hub_partials(r) + [e1, e2]
+    F = _point_force(v, w, g, m, r, rd, ra)
+    M_hh = [m * pv[i].dot(pv[j]) for i, j in TRI]
+    M_hp = [m * pv[i].dot(pv[6 + k]) for i in range(6) for k in range(2)]
+    M_pp = [m * pv[6 + i].dot(pv[6 + k]) for i in range(2) for k in range(2)]
+    f = [pv[i].dot(F) for i in range(8)]
+    f[6] += tau_y  # a hinge torque pair's generalized forces are the torques themselves
+    f[7] += tau_z
+    pend = _kernel("pc", s, M_hh + M_hp + M_pp + f)
+    return pend, _kernel("po", s, _sums(v, w, m, r, rd))
+
+
+def _pendulum_reduced() -> tuple[Kernel, Kernel]:
+    """Block elimination of one pendulum, in closed form.
+
+    With J = [I, -[r x]] (bob velocity = J (v, omega) + E (dth_y, dth_z)), E = [e1 e2] and
+    G = E^T E, the pendulum's rows are B = m J^T E, D = m G, f_p = E^T F + tau, and its hub
+    terms m J^T J, J^T F (F: gravity minus the known inertia force). Eliminating its two
+    accelerations leaves m J^T (I - E G^-1 E^T) J = m a a^T with a = J^T n, n = e1 x e2 / |e1 x e2|
+    (I - E G^-1 E^T projects on the rod direction; |e1 x e2|^2 = det G), and the right-hand side
+    J^T (n n^T F - E G^-1 tau). Back substitution: G^-1 (E^T (F/m - J (dv, dw)) + tau/m),
+    split into k0 - K (dv, dw) so that after the hub solve each pendulum costs 24 flops.
+    A rank-one update instead of a 6x2 Schur product: the cheapest exact form."""
+    s = _syms(PEND_IN)
+    v, w, g = sp.Matrix(s[0:3]), sp.Matrix(s[3:6]), sp.Matrix(s[6:9])
+    m, tau = s[9], sp.Matrix(s[10:12])
+    r, e1, e2 = sp.Matrix(s[12:15]), sp.Matrix(s[15:18]), sp.Matrix(s[18:21])
+    rd, ra = sp.Matrix(s[21:24]), sp.Matrix(s[24:27])
+    F = _point_force(v, w, g, m, r, rd, ra)
+    g11, g12, g22 = e1.dot(e1), e1.dot(e2), e2.dot(e2)
+    det = g11 * g22 - g12**2
+    idet = 1 / det
+    Ginv = sp.Matrix([[g22, -g12], [-g12, g11]]) * idet
+    E = sp.Matrix.hstack(e1, e2)
+    c = e1.cross(e2)
+    a = sp.Matrix([*c, *r.cross(c)])
+    sm = m * idet
+    tri = [sm * a[i] * a[j] for i, j in TRI]
+    Gt = Ginv * tau
+    q = c * (c.dot(F) * idet) - E * Gt
+    rhs = [*q, *r.cross(q)]
+    EJ = sp.Matrix([[*e1, *r.cross(e1)], [*e2, *r.cross(e2)]])  # E^T J
+    K = Ginv * EJ
+    k0 = Ginv * (E.T * F) / m + Gt / m
+    red = _kernel("pr", s, tri + rhs + list(K) + list(k0) + [det, g22])
+
+    s = _syms(PEND_ACC_IN)
+    K, k0, acc_h = sp.Matrix(2, 6, s[0:12]), sp.Matrix(s[12:14]), sp.Matrix(s[14:20])
+    return red, _kernel("pa", s, list(k0 - K * acc_h))
+
+
+def _rigid() -> tuple[Kernel, Kernel]:
+    s = _syms(RIGID_IN)
+    v, w, g = sp.Matrix(s[0:3]), sp.Matrix(s[3:6]), sp.Matrix(s[6:9])
+    m = s[9]
+    c, cd, ca = sp.Matrix(s[10:13]), sp.Matrix(s[13:16]), sp.Matrix(s[16:19])
+    Jxx, Jyy, Jzz, Jxy, Jxz, Jyz = s[19:25]
+    J = sp.Matrix([[Jxx, Jxy, Jxz], [Jxy, Jyy, Jyz], [Jxz, Jyz, Jzz]])
+    pv = _hub_partials(c)
+    F = _point_force(v, w, g, m, c, cd, ca)
+    M = sp.Matrix(6, 6, lambda i, j: m * pv[i].dot(pv[j]))
+    M[3:6, 3:6] += J  # its partial angular velocities wrt omega are the F_S unit vectors
+    f = [pv[i].dot(F) for i in range(6)]
+    tq = -w.cross(J * w)  # inertia torque without the angular acceleration term
+    for k in range(3):
+        f[3 + k] += tq[k]
+    rigid = _kernel("rc", s, [M[i, j] for i, j in TRI] + f)
+    return rigid, _kernel("ro", s, _sums(v, w, m, c, cd, J))
+
+
+def _hub() -> Kernel:
+    s = _syms(HUB_IN)
+    q = sp.Matrix(s[0:4])
+    q0, q1, q2, q3 = q / sp.sqrt((q.T * q)[0])  # C_NS from the normalised attitude
+    C = sp.Matrix([
+        [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
+        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)],
+    ])
+    v, w, gN = sp.Matrix(s[4:7]), sp.Matrix(s[7:10]), sp.Matrix(s[10:13])
+    qv = q[1:4, 0]
+    qdot = [-(qv.T * w)[0] / 2, *((q[0] * w + qv.cross(w)) / 2)]
+    return _kernel("hk", s, [*(C * v), *qdot, *(C.T * gN), *C])
+
+
+def _out_hub() -> Kernel:
+    s = _syms(OUT_HUB_IN)
+    m, mr, lin, ke, h_O = s[0], sp.Matrix(s[1:4]), sp.Matrix(s[4:7]), s[7], sp.Matrix(s[8:11])
+    r_N, v, w = sp.Matrix(s[11:14]), sp.Matrix(s[14:17]), sp.Matrix(s[17:20])
+    gN, g = sp.Matrix(s[20:23]), sp.Matrix(s[23:26])
+    C = sp.Matrix(3, 3, s[26:35])
+    dv, dw = sp.Matrix(s[35:38]), sp.Matrix(s[38:41])
+    com = mr / m
+    h_c = h_O - com.cross(lin)  # about the system CoM
+    pe = -m * gN.dot(r_N) - g.dot(mr)
+    f_S = dv + w.cross(v) - g
+    return _kernel("oh", s, [m, *com, ke, pe, *(C * lin), *(C * h_c), *f_S, *dw])
+
+
+def _out_tank() -> Kernel:
+    s = _syms(OUT_TANK_IN)
+    f_S, dw, w = sp.Matrix(s[0:3]), sp.Matrix(s[3:6]), sp.Matrix(s[6:9])
+    rT, xT = sp.Matrix(s[9:12]), sp.Matrix(s[12:15])
+    return _kernel("ot", s, [xT.dot(f_S + dw.cross(rT) + w.cross(w.cross(rT)))])
+
+
+@lru_cache(maxsize=1)
+def body_kernels() -> dict[str, Kernel]:
+    """All kernels by name (derived once per process; about 0.2 s)."""
+    pend, pend_out = _pendulum()
+    pend_red, pend_acc = _pendulum_reduced()
+    rigid, rigid_out = _rigid()
+    return {"hub": _hub(), "pend_kin": _pendulum_kinematics(), "pend": pend,
+            "pend_red": pend_red, "pend_acc": pend_acc, "pend_out": pend_out, "rigid": rigid,
+            "rigid_out": rigid_out, "out_hub": _out_hub(), "out_tank": _out_tank()}

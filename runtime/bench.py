@@ -1,0 +1,327 @@
+"""Benchmarks (`make bench`, `python -m runtime bench`): every figure next to a baseline
+measured in the same run, as a ratio ours / baseline. Issue 7 targets in brackets.
+
+- regenerate: alina_like with one tank moved by 1 cm, in a fresh process: derive + emit CasADi
+  + emit C + compile [<= 3 s]; baseline: the same with the reference derivation (one plain
+  KanesMethod for the whole vehicle, generator/kane.py) and its C;
+- xdot: one C evaluation of the state derivative, mass-matrix solve included [<= 2 us];
+  baseline: CasADi-generated C of the reference M and f with CasADi's dense LDL solve
+  (the reference derivation's own C, with the block solve, is shown too);
+- integration: 600 s at 100 Hz of fixed-step RK4 in C (the generated rk4_step in a C loop,
+  inputs held) [<= 0.5 s]; and the Python-driven loop (runtime.simulate: slosh laws,
+  draining, a 50 Hz GNC callback) for 6 s, scaled to 600 s [<= 1 s];
+- scaling with K = 1, 2, 4, 8, 16, 32 tanks of 3 modes: generation time, C size, xdot time,
+  with the reference derivation as baseline where it finishes in reasonable time (K <= 8).
+
+C timings are process CPU time, best of many batches (the machine is shared). Results go to
+results/bench.json.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import yaml
+
+from generator.build import ROOT, build
+from runtime.model import load_model
+
+FLAGS = ["-std=c99", "-O2"]  # the optimisation level runtime/model.py compiles with
+BASELINE_MAX_K = 8  # the reference derivation grows fast; beyond this it takes minutes
+
+TIMER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <time.h>
+static double cpu_now(void)
+{{
+    struct timespec a;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &a);
+    return a.tv_sec + 1e-9 * a.tv_nsec;
+}}
+"""  # a format string, like the harnesses it opens
+
+EVAL_HARNESS = TIMER + r"""
+#include "{header}"
+int main(void) {{
+    static double x[{nx}], u[{nu}], p[{np}], out[{nout}];
+    static const double x0[{nx}] = {{{x0}}}, p0[{np}] = {{{p0}}};
+    double best = 1e30, sink = 0.0;
+    int i, k, r;
+    {decl}
+    for (i = 0; i < {nx}; ++i) x[i] = x0[i] + 1e-3 * (i % 7);
+    for (i = 0; i < {np}; ++i) p[i] = p0[i];
+    u[0] = 1000.0;
+    for (r = 0; r < {batches}; ++r) {{
+        const double t = cpu_now();
+        for (k = 0; k < {n}; ++k) {{
+            x[10] += 1e-12;
+            {call};
+            sink += out[{probe}];
+        }}
+        const double dt = cpu_now() - t;
+        if (dt < best) best = dt;
+    }}
+    printf("%.6f %.17g\n", best / {n} * 1e6, sink);
+    return 0;
+}}
+"""
+
+LOOP_HARNESS = TIMER + r"""
+#include "{name}_model.h"
+int main(void) {{
+    static double x[{nx}], xn[{nx}];
+    static const double u[{nu}] = {{{u}}};
+    double best = 1e30;
+    int i, k, r, status = 0;
+    for (r = 0; r < 3; ++r) {{
+        const double t = cpu_now();
+        for (i = 0; i < {nx}; ++i) x[i] = {name}_initial_state[i];
+        for (i = 13; i < 13 + 2 * {n_modes}; ++i) x[i] = 0.05;  /* sloshing from 3 deg */
+        for (k = 0; k < {steps}; ++k) {{
+            status |= {name}_rk4_step(x, u, {name}_nominal_params, {h}, xn);
+            for (i = 0; i < {nx}; ++i) x[i] = xn[i];
+        }}
+        const double dt = cpu_now() - t;
+        if (dt < best) best = dt;
+    }}
+    printf("%.6f %d %.17g\n", best, status, x[7]);
+    return status;
+}}
+"""
+
+
+def _compile_run(sources: list[Path], include: Path, out: Path) -> list[str]:
+    cc = os.environ.get("CC", "cc")
+    subprocess.run([cc, *FLAGS, f"-I{include}", *map(str, sources), "-o", str(out), "-lm"],
+                   check=True, capture_output=True, text=True)
+    return subprocess.run([str(out)], capture_output=True, text=True, check=True).stdout.split()
+
+
+def _nums(values) -> str:
+    return ", ".join(repr(float(v)) for v in values)
+
+
+def time_model_xdot(model, n: int = 5000, batches: int = 40) -> float:
+    """Microseconds per <name>_xdot call of a generated C model."""
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "bench.c"
+        src.write_text(EVAL_HARNESS.format(
+            header=f"{model.name}_model.h", nx=model.nx, nu=model.nu, np=model.np,
+            nout=model.nx, x0=_nums(model.initial_state()), p0=_nums(model.nominal_params()),
+            decl="", call=f"{model.name}_xdot(x, u, p, out)", probe=7, n=n, batches=batches))
+        out = _compile_run([src, model.folder / f"{model.name}_model.c"], model.folder,
+                           Path(tmp) / "bench")
+        return float(out[0])
+
+
+def time_casadi_ldl(ref_model, n: int = 5000, batches: int = 40) -> float:
+    """Baseline: CasADi-generated C of the reference M(x, p) and f(x, u, p), solved by CasADi's
+    dense LDL inside the generated code (speeds only: the cheap kinematics left out)."""
+    M_f, f_f = ref_model.function("mass_matrix"), ref_model.function("forcing")
+    x, u = ca.MX.sym("x", ref_model.nx), ca.MX.sym("u", ref_model.nu)
+    p = ca.MX.sym("p", ref_model.np)
+    speeds = ca.solve(ca.densify(M_f(x, p)), f_f(x, u, p), "ldl")
+    fn = ca.Function("base_xdot", [x, u, p], [speeds])
+    with tempfile.TemporaryDirectory() as tmp:
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            fn.generate("base.c", {"with_header": True})
+        finally:
+            os.chdir(cwd)
+        sz_iw, sz_w = int(fn.sz_iw()), int(fn.sz_w())
+        decl = (f"static double w[{max(sz_w, 1)}]; static casadi_int iw[{max(sz_iw, 1)}];"
+                " const double *arg[3] = {x, u, p}; double *res[1] = {out};")
+        src = Path(tmp) / "bench.c"
+        src.write_text(EVAL_HARNESS.format(
+            header="base.h", nx=ref_model.nx, nu=ref_model.nu, np=ref_model.np,
+            nout=ref_model.n_speeds, x0=_nums(ref_model.initial_state()),
+            p0=_nums(ref_model.nominal_params()), decl=decl,
+            call="base_xdot(arg, res, iw, w, 0)", probe=0, n=n, batches=batches))
+        out = _compile_run([src, Path(tmp) / "base.c"], Path(tmp), Path(tmp) / "bench")
+        return float(out[0])
+
+
+def c_rk4_loop(model, seconds: float = 600.0, h: float = 0.01) -> float:
+    """CPU seconds of `seconds` of fixed-step RK4 in C (generated rk4_step, inputs held): a
+    powered descent with 3 kN of thrust through the CoM in lunar gravity, pendula from 3 deg."""
+    u = np.zeros(model.nu)
+    u[0], u[6] = 3000.0, -1.62
+    com = model.outputs_at(model.initial_state(), u, model.nominal_params())[1:4]
+    u[3:6] = np.cross(com, u[0:3])  # the thrust acts through the CoM
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "loop.c"
+        src.write_text(LOOP_HARNESS.format(name=model.name, nx=model.nx, nu=model.nu,
+                                           u=_nums(u), n_modes=model.n_modes,
+                                           steps=int(round(seconds / h)), h=repr(h)))
+        out = _compile_run([src, model.folder / f"{model.name}_model.c"], model.folder,
+                           Path(tmp) / "loop")
+        if out[1] != "0" or not np.isfinite(float(out[2])):
+            raise RuntimeError(f"{model.name}: the RK4 loop left the valid state space")
+        return float(out[0])
+
+
+def cold_regenerate(vehicle: Path, tmp: Path, reference: bool) -> dict:
+    """Move the first tank by 1 cm, then generate and compile in a fresh Python process."""
+    doc = yaml.safe_load(vehicle.read_text())
+    doc["tanks"][0]["position"][0] += 0.01
+    tag = "reference" if reference else "ours"
+    path = tmp / tag / vehicle.name
+    path.parent.mkdir(parents=True)
+    path.write_text(yaml.safe_dump(doc))
+    code = (
+        "import time\n"
+        "t0 = time.perf_counter()\n"
+        "from pathlib import Path\n"
+        "from generator.build import build\n"
+        "from runtime.model import compile_shared\n"
+        f"r = build({str(path)!r}, {str(tmp / tag / 'gen')!r}, force=True,"
+        f" reference={reference})\n"
+        "t1 = time.perf_counter()\n"
+        f"compile_shared(r.out_dir / (r.name + '_model.c'), cache=Path({str(tmp / tag)!r}))\n"
+        "t2 = time.perf_counter()\n"
+        "print(t1 - t0, t2 - t1, r.out_dir)\n"
+    )
+    t = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT).stdout.split()
+    wall = time.perf_counter() - t
+    return {"generate_s": float(out[0]), "compile_s": float(out[1]), "process_s": wall,
+            "out_dir": out[2]}
+
+
+def python_loop(seconds: float = 6.0) -> float:
+    """Wall seconds of the Python-driven loop (runtime.simulate) for `seconds` of alina_like:
+    100 Hz RK4, the vehicle's slosh laws, draining, a 50 Hz GNC callback."""
+    from runtime.scenario import Scenario
+    from runtime.simulate import Simulation
+
+    def gnc(_model, _spec, _options):
+        return lambda t, view: {"throttle": {"main": 0.8}}
+
+    sc = Scenario(source=ROOT / "bench.yaml", vehicle=ROOT / "vehicles" / "alina_like.yaml")
+    sc.duration, sc.step, sc.sample_every = seconds, 0.01, 10
+    sc.throttle = {"main": 0.8}
+    sc.gnc, sc.gnc_rate = gnc, 50.0
+    sc.gravity_N = lambda t: np.array([-1.62, 0.0, 0.0])
+    sim = Simulation(sc)
+    t = time.perf_counter()
+    sim.run()
+    return time.perf_counter() - t
+
+
+def scaling_vehicle(k: int) -> dict:
+    tanks = []
+    for i in range(k):
+        ang = 2 * np.pi * i / k
+        tanks.append({"name": f"t{i}", "position": [0.1, round(float(np.cos(ang)), 6),
+                                                    round(float(np.sin(ang)), 6)],
+                      "fluid": "MMH", "slosh_modes": 3,
+                      "geometry": {"shape": "cylinder", "radius": 0.3, "length": 0.8},
+                      "liquid_mass": 100.0})
+    return {"name": f"scale{k}", "dry": {"mass": 1000.0, "com": [0.3, 0.0, 0.0],
+                                         "inertia": [800.0, 900.0, 900.0]}, "tanks": tanks}
+
+
+def _ratio(a: float, b: float) -> float:
+    return a / b if b else float("nan")
+
+
+def main() -> int:
+    out: dict = {"machine": {"cpus": os.cpu_count(), "load_avg": list(os.getloadavg())}}
+    vehicle = ROOT / "vehicles" / "alina_like.yaml"
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        print("cold regenerate of alina_like after moving one tank (fresh process) ...",
+              flush=True)
+        ours = cold_regenerate(vehicle, tmp, reference=False)
+        base = cold_regenerate(vehicle, tmp, reference=True)
+        o_tot, b_tot = ours["generate_s"] + ours["compile_s"], base["generate_s"] + base[
+            "compile_s"]
+        out["regenerate"] = {"ours": ours, "baseline": base, "ours_s": o_tot,
+                             "baseline_s": b_tot, "ratio": _ratio(o_tot, b_tot),
+                             "target_s": 3.0}
+        print(f"  ours {o_tot:.2f} s (generate {ours['generate_s']:.2f} + compile "
+              f"{ours['compile_s']:.2f}; {ours['process_s']:.2f} s with interpreter start)\n"
+              f"  baseline {b_tot:.2f} s (KanesMethod etc. {base['generate_s']:.2f} + compile "
+              f"{base['compile_s']:.2f}); ratio {_ratio(o_tot, b_tot):.3f}  [target <= 3 s]",
+              flush=True)
+
+        m_ours = load_model(Path(ours["out_dir"]), "casadi")
+        m_ref = load_model(Path(base["out_dir"]), "casadi")
+        print("one C evaluation of xdot, alina_like ...", flush=True)
+        us = time_model_xdot(m_ours)
+        us_ldl = time_casadi_ldl(m_ref)
+        us_ref = time_model_xdot(m_ref)
+        out["xdot_us"] = {"ours": us, "baseline_casadi_ldl": us_ldl,
+                          "reference_derivation_c": us_ref, "ratio": _ratio(us, us_ldl),
+                          "target_us": 2.0}
+        print(f"  ours {us:.3f} us; baseline CasADi C + dense LDL {us_ldl:.3f} us; ratio "
+              f"{_ratio(us, us_ldl):.3f}  [target <= 2 us]\n"
+              f"  (reference derivation's C with the block solve: {us_ref:.3f} us)", flush=True)
+
+        print("integration, 600 s at 100 Hz ...", flush=True)
+        loop_c = c_rk4_loop(m_ours)
+        loop_ref = c_rk4_loop(m_ref)
+        loop_base = 4 * 60000 * us_ldl * 1e-6
+        py6 = python_loop(6.0)
+        out["integration_600s"] = {
+            "c_rk4_ours_s": loop_c, "c_rk4_reference_derivation_s": loop_ref,
+            "baseline_casadi_ldl_estimate_s": loop_base, "ratio": _ratio(loop_c, loop_base),
+            "target_c_s": 0.5, "python_driven_s": 100 * py6, "target_python_s": 1.0}
+        print(f"  pure C RK4: ours {loop_c:.3f} s; reference derivation's C {loop_ref:.3f} s; "
+              f"baseline 240000 x LDL xdot = {loop_base:.3f} s; ratio "
+              f"{_ratio(loop_c, loop_base):.3f}  [target <= 0.5 s]\n"
+              f"  Python-driven (slosh laws, draining, 50 Hz GNC): {100 * py6:.2f} s "
+              f"(6 s simulated in {py6:.2f} s, x100)  [target <= 1 s]", flush=True)
+
+    print("scaling, K tanks of 3 modes (ours; baseline = reference derivation, K <= "
+          f"{BASELINE_MAX_K}) ...", flush=True)
+    out["scaling"] = []
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        for k in (1, 2, 4, 8, 16, 32):
+            path = tmp / f"scale{k}.yaml"
+            path.write_text(yaml.safe_dump(scaling_vehicle(k)))
+            t = time.perf_counter()
+            r = build(path, tmp / "ours", force=True)
+            t_build = time.perf_counter() - t
+            mk = load_model(r.out_dir, "casadi")
+            row = {"K": k, "dof": mk.n_speeds, "generate_s": t_build,
+                   "c_bytes": (r.out_dir / f"{mk.name}_model.c").stat().st_size,
+                   "xdot_us": time_model_xdot(mk, n=2000, batches=20)}
+            if k <= BASELINE_MAX_K:
+                t = time.perf_counter()
+                rb = build(path, tmp / "reference", force=True, reference=True)
+                row["baseline_generate_s"] = time.perf_counter() - t
+                mb = load_model(rb.out_dir, "casadi")
+                row["baseline_c_bytes"] = (rb.out_dir / f"{mb.name}_model.c").stat().st_size
+                row["baseline_xdot_us"] = time_casadi_ldl(mb, n=2000, batches=20)
+            out["scaling"].append(row)
+            line = (f"  K={k:2d} dof={mk.n_speeds:3d}  generate {t_build:6.2f} s  C "
+                    f"{row['c_bytes'] / 1e3:7.1f} kB  xdot {row['xdot_us']:7.3f} us")
+            if "baseline_generate_s" in row:
+                line += (f"  | baseline {row['baseline_generate_s']:7.2f} s  "
+                         f"{row['baseline_c_bytes'] / 1e3:7.1f} kB  "
+                         f"{row['baseline_xdot_us']:7.3f} us")
+            print(line, flush=True)
+    dest = ROOT / "results" / "bench.json"
+    dest.parent.mkdir(exist_ok=True)
+    tmp_dest = dest.with_suffix(".json.tmp")
+    tmp_dest.write_text(json.dumps(out, indent=2) + "\n")
+    os.replace(tmp_dest, dest)
+    print(f"wrote {dest}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
