@@ -72,6 +72,43 @@ def test_shipped_campaign_file_loads():
     assert plan.nominal[0] == 500.0  # read from vehicles/one_tank.yaml, not hard-wired
 
 
+FUEL_CSV = """fill, I0, m1, l1, h1, h_liq
+0.166667, 4.6395, 98.460, 0.4331, 0.4417, 0.1
+0.416667, 4.5798, 149.323, 0.2856, 0.3912, 0.25
+0.666667, 7.8799, 156.166, 0.2731, 0.5842, 0.4
+1.0, 33.8984, 156.986, 0.2716, 0.9414, 0.6
+"""
+
+
+def test_vehicle_from_document_equals_the_file_loader(tmp_path):
+    from generator.schema import read_document
+    from generator.vehicle import load_vehicle
+    from runtime.campaign import vehicle_from_document
+
+    for path in sorted((ROOT / "vehicles").glob("*.yaml")):
+        doc = read_document(path, str(path))
+        assert vehicle_from_document(doc, path) == load_vehicle(path), path.name
+    # A table tank whose CSV file is relative to the vehicle file's folder.
+    folder = tmp_path / "v"
+    folder.mkdir()
+    (folder / "fuel_table.csv").write_text(FUEL_CSV)
+    doc = yaml.safe_load((ROOT / "vehicles" / "one_tank.yaml").read_text())
+    tank = doc["tanks"][0]
+    for key in ("fixed", "modes", "liquid"):
+        del tank[key]
+    tank.update(table={"against": "fill", "capacity": 829.192, "file": "fuel_table.csv"},
+                liquid_mass=552.795)
+    (folder / "one_tank.yaml").write_text(yaml.safe_dump(doc))
+    spec = vehicle_from_document(yaml.safe_load(yaml.safe_dump(doc)), folder / "one_tank.yaml")
+    assert spec == load_vehicle(folder / "one_tank.yaml")
+    doc["tanks"][0]["liquid_mass"] = 400.0  # a dispersed load: other mode values, no file
+    lighter = vehicle_from_document(doc, folder / "one_tank.yaml")
+    assert lighter.tanks[0].modes[0].mass < spec.tanks[0].modes[0].mass
+    with pytest.raises(InputError, match=r"one_tank\.yaml: tanks\[0\]\.liquid_mass: got -1"):
+        doc["tanks"][0]["liquid_mass"] = -1.0
+        vehicle_from_document(doc, folder / "one_tank.yaml")
+
+
 # --- 1. same seed, same results, whatever the executor ---------------------------------------
 def test_same_seed_same_results_serial_pool_and_dask(tmp_path):
     from distributed import LocalCluster
