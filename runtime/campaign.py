@@ -400,6 +400,8 @@ def _check_nominal(plan: Plan, channels: tuple[str, ...] | None) -> None:
     sc.duration = sc.step
     try:
         res = Simulation(sc, model, spec).run()
+    except InputError:
+        raise  # already names its file and field
     except Exception as exc:  # a nominal case that cannot run is a campaign-file problem
         raise InputError(plan.file, "scenario", show(str(plan.scenario_path)),
                          f"a scenario that runs ({type(exc).__name__}: {exc})") from None
