@@ -29,12 +29,13 @@ gnc:
                              # translation 30 m, 5 m/s per 3 kN; attitude 5 deg, 10 deg/s per
                              # 2 kN of lateral thrust; hover (terminal) 10 m, 2 m/s
     t_meco: 75.0             # s: main engine cut-off at full throttle (apogee ~7 km)
-    t_boostback: 90.0        # s: boostback ignition near apogee (15 s of coast)
-    q_prograde: 300.0        # Pa: coast holds zero angle of attack above this, then holds
-    boostback_slew_deg_s: 10.0   # powered flip to the boostback attitude (TVC)
+    t_boostback: 94.0        # s: boostback ignition near apogee (19 s of coast)
+    q_prograde: 3000.0       # Pa: coast holds zero angle of attack above this, then flips
+                             # to the boostback attitude with the RCS (~85 deg at 6 deg/s)
+    boostback_slew_deg_s: 10.0   # the rest of the flip, if any, under thrust (TVC)
     ascent_tilt_deg: 3.0     # thrust axis tilted downrange (ramp 4-10 s), then held
     boostback_pitch_deg: -60.0   # thrust axis 30 deg above the horizon, towards the pad
-    boostback_throttle: 0.6
+    boostback_throttle: 0.8
     boostback_target_m: 0.0  # cut off when the predicted ballistic impact reaches the pad
     landing_throttle: 0.8    # ignition when 80 % thrust and the drag would just stop the
                              # fall 10 m above h_terminal (vertical point-mass prediction)
@@ -59,7 +60,9 @@ stop:
   python: "gnc.callisto:touchdown"
 
 phases:
-  coast: [75.0, 90.0]        # MECO to boostback ignition (gnc options above)
+  coast: [75.0, 94.0]        # MECO to boostback ignition (gnc options above)
+  flip: [100.6, 118.0]       # after the boostback cut-off (~100.4 s in both runs): the
+                             # aerodynamic swing of ~120 deg to engine first (fins), ~12 s
 
 suppression:
   # the coast after MECO, by phase; released at boostback ignition from a small residual
@@ -70,9 +73,17 @@ suppression:
       restart:
         LOX_1: {angles_deg: [2.0, 0.0]}
         LH2_1: {angles_deg: [2.0, 0.0]}
+    # the flip to engine first: the liquid is stirred ("chaotic motion", paper §5.2) and the
+    # pendulum model is outside its validity; released once the fins hold the attitude
+    - tanks: all
+      phase: flip
+      restart:
+        LOX_1: {angles_deg: [2.0, 0.0]}
+        LH2_1: {angles_deg: [2.0, 0.0]}
   # automatic, for the coast after the boostback burn: suppressed while the axial specific
-  # force a_x < 0.5 m/s^2, released above 1.5 m/s^2 (drag of the engine-first descent); the
-  # restart values are those of the last window that ended
+  # force a_x < 0.5 m/s^2, released above 1.5 m/s^2 (drag of the engine-first descent); it
+  # bridges the cut-off to the flip window; the restart values are those of the last window
+  # that ended
   auto: {below: 0.5, above: 1.5}
 
 monitor:

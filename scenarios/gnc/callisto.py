@@ -425,9 +425,10 @@ class Controller:
             throttle = 1.0
             target = self.ascent_tilt * min(1.0, max(0.0, (t - 4.0) / 6.0))
         elif ph == "coast":
-            # prograde (zero angle of attack) while the dynamic pressure is high, then hold
+            # prograde (zero angle of attack) while the dynamic pressure is high, then the RCS
+            # flip to the boostback attitude
             q_dyn = 0.5 * atmosphere(r[0]) * float(v @ v)
-            target = pitch_of(v) if q_dyn > self.q_hold else self.theta_ref
+            target = pitch_of(v) if q_dyn > self.q_hold else self.bb_pitch
         elif ph == "boostback":
             target, throttle = self.bb_pitch, self.bb_throttle
         elif ph == "descent":
