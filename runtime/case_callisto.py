@@ -38,21 +38,36 @@ def simulation(rigid: bool, scenario: Path = SCENARIO, **overrides):
     for key, value in overrides.items():
         setattr(sc, key, value)
     if rigid:
-        spec = load_vehicle(rigid_variant(sc.vehicle, out_root=RIGID_ROOT))
+        spec = load_vehicle(rigid_model_file(sc.vehicle))
         model = load_model(RIGID_ROOT / spec.name, backend="c")
     else:
         spec = load_vehicle(sc.vehicle)
-        model = load_model(sc.vehicle, backend="c")
+        # the committed model (tests/test_generated_code.py keeps it up to date)
+        model = load_model(ROOT / "generated" / spec.name, backend="c")
     return Simulation(sc, model, spec)
 
 
+def rigid_model_file(vehicle: Path) -> Path:
+    """The rigid variant's vehicle file, generated into build/generated/ (rebuilt when out of
+    date; an existing build is kept if the generator cannot run, e.g. while it is edited)."""
+    try:
+        return rigid_variant(vehicle, out_root=RIGID_ROOT)
+    except Exception:
+        path = rigid_variant(vehicle, out_root=RIGID_ROOT, build=False)
+        if not (RIGID_ROOT / path.stem / "manifest.json").is_file():
+            raise
+        return path
+
+
 # The landing-burn-only case of the fast tests: the engine-first aerodynamic descent from a
-# stated state (2.5 km up, 60 m downrange, falling at 120 m/s, 600 kg of propellant left, as
-# at the end of the full flight's descent), the pendula suppressed for the first 3 s and
-# released from 3 deg, then the landing burn to touchdown.
+# stated state (the full flight's state at t = 125 s, rounded: 4.14 km up, 327 m downrange,
+# thrust axis 7.6 deg off vertical towards the pad, falling at 188 m/s along it, LOX 716 kg,
+# LH2 143 kg, H2O2 26 kg left; ~7 s before its landing burn), the pendula suppressed for the
+# first 3 s and released from 3 deg, then the landing burn to touchdown.
 LANDING = {
-    "initial": {"r_SN_N_x": 2500.0, "r_SN_N_z": 60.0, "v_SN_S_x": -120.0, "v_SN_S_z": -5.0},
-    "loads_kg": {"LOX": 500.0, "LH2": 100.0},
+    "initial": {"r_SN_N_x": 4140.0, "r_SN_N_z": 327.0, "q_SN_0": 0.99778, "q_SN_2": -0.06660,
+                "v_SN_S_x": -187.65},
+    "loads_kg": {"LOX": 716.0, "LH2": 143.0, "H2O2": 26.3},
     "suppressed_s": 3.0,
     "restart_deg": 3.0,
     "duration": 80.0,

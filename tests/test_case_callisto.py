@@ -20,7 +20,11 @@ TOL_POSITION = 15.0  # m from the pad
 TOL_VERTICAL = 2.0  # m/s
 TOL_LATERAL = 1.0  # m/s
 BOUND_DEG = 15.0  # validity bound of the pendulum model
-NEUTRAL_DEG = 0.01  # "at neutral" while suppressed
+NEUTRAL_DEG = 0.01  # "at neutral" while suppressed (landing case: calm hub)
+# Full flight: the runtime's suppression is a stiff hinge spring-damper (slosh_laws,
+# omega_s = 0.5/h), so a lateral specific force (aerodynamic normal force, RCS, the fin-held
+# swing to engine first at up to 40 deg/s) leaves a quasi-static deflection of 0.1-0.9 deg.
+NEUTRAL_FLIGHT_DEG = 1.5
 MOVING_DEG = 0.05  # clearly moving again after a release
 
 
@@ -59,8 +63,8 @@ def _check_differs(slosh, rigid) -> None:
         assert row["time_beyond_bound_s"] == 0.0, row
 
 
-def _check_suppression(slosh) -> None:
-    """Neutral (< 0.01 deg) while suppressed (after the documented settling time), moving
+def _check_suppression(slosh, neutral_deg: float = NEUTRAL_DEG) -> None:
+    """Neutral (< neutral_deg) while suppressed (after the documented settling time), moving
     again after every release."""
     t = slosh.channels()["time"]
     settle = SETTLE_STEPS * slosh.info["step"]
@@ -75,7 +79,7 @@ def _check_suppression(slosh) -> None:
         since = np.array([max([s for s in starts if s <= tt], default=-np.inf) for tt in t])
         settled = sup & (t - since > settle)
         assert settled.any(), tank
-        assert np.max(amp[settled]) < NEUTRAL_DEG, (tank, float(np.max(amp[settled])))
+        assert np.max(amp[settled]) < neutral_deg, (tank, float(np.max(amp[settled])))
         releases = np.flatnonzero(np.diff(sup.astype(int)) == -1) + 1
         assert len(releases) > 0, tank
         for i in releases:
@@ -110,6 +114,8 @@ def test_flight_slosh_differs_within_bound(flight):
 @pytest.mark.slow
 def test_flight_neutral_while_suppressed_and_released(flight):
     slosh, _ = flight
-    _check_suppression(slosh)
+    _check_suppression(slosh, NEUTRAL_FLIGHT_DEG)
+    # free pendula reach far more than the suppressed deflection
+    assert max(float(np.max(np.abs(cc.angles_deg(slosh, t)[0]))) for t in cc.TANKS) > 2.0
     phases = [p for _, p in slosh.info["gnc_events"]]
     assert phases[:5] == ["ascent", "coast", "boostback", "descent", "landing"], phases

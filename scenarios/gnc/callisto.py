@@ -196,13 +196,13 @@ def design(options: dict) -> Design:
         return _DESIGN_CACHE[key]
     from generator.layout import nominal_parameters
     from generator.vehicle import load_vehicle
-    from runtime.casestudy import rigid_variant
+    from runtime.case_callisto import rigid_model_file
     from runtime.linearize import linearize, trim
     from runtime.model import load_model
     from runtime.propellant import MCI
 
     vehicle = (ROOT / options.get("vehicle", "vehicles/callisto_like.yaml")).resolve()
-    path = rigid_variant(vehicle, out_root=ROOT / "build" / "generated")
+    path = rigid_model_file(vehicle)
     spec = load_vehicle(path)
     model = load_model(ROOT / "build" / "generated" / spec.name, backend="casadi")
     mci = MCI(spec, model, np.array(nominal_parameters(spec)))
@@ -328,6 +328,7 @@ class Controller:
         self.slew_pw = math.radians(float(o.get("powered_slew_deg_s", 5.0)))
         self.slew_land = math.radians(float(o.get("landing_slew_deg_s", 10.0)))
         self.a_lat_max = float(o.get("landing_lateral_accel", 1.0))  # m/s^2
+        self.hover_r = float(o.get("hover_error_m", 5.0))
         # fin torque authority per dynamic pressure [m^3]: 0.6 m^2 of normal-force area at
         # full deflection x 3 m arm to the CoM
         self.fin_volume = float(o.get("fin_volume", 1.8))
@@ -395,6 +396,8 @@ class Controller:
         m = view.output("m_total")
         x_com = view.output("com_S_x")
         k_tvc, k_rcs, k_tr, k_hover = self.design.gains(m)
+        if not self.log:  # first call: the reference starts at the present attitude
+            self.theta_ref = pitch_of(C[:, 0])
         ph = self.phase
         # phase transitions
         if ph == "ascent" and t >= self.t_meco:
@@ -463,7 +466,10 @@ class Controller:
         if powered and self.phase == "terminal":
             # hover LQR about the upright attitude above the pad
             dphi = attitude_error(q, pitch_quaternion(0.0))
-            f_lat = -k_hover @ np.array([r[1], r[2], x[8], x[9], dphi[1], dphi[2], w[1], w[2]])
+            # position error limited (5 m): the switch from ZEM/ZEV must not ask for a tilt
+            # step, which would slosh the light LH2 mode
+            e_r = np.clip(r[1:3], -self.hover_r, self.hover_r)
+            f_lat = -k_hover @ np.concatenate([e_r, x[8:10], dphi[1:3], w[1:3]])
         elif powered:
             f_lat = -k_tvc @ np.array([dphi[1], dphi[2], dw[1], dw[2]])
         if powered:
