@@ -1056,13 +1056,13 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
 {
     const double rT_BFT1_x = 0.1;
     const double rT_BFT1_y = -0.95;
-    const double rT_BFT1_z = -0.2;
+    const double rT_BFT1_z = 0.2;
     const double rT_BFT2_x = 0.1;
     const double rT_BFT2_y = 0.95;
     const double rT_BFT2_z = -0.2;
     const double rT_BOT1_x = 0.1;
     const double rT_BOT1_y = 0.2;
-    const double rT_BOT1_z = -0.95;
+    const double rT_BOT1_z = 0.95;
     const double rT_BOT2_x = 0.1;
     const double rT_BOT2_y = -0.2;
     const double rT_BOT2_z = -0.95;
@@ -1080,13 +1080,13 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     const double rT_UFT1_z = 0.2;
     const double rT_UFT2_x = 0.1;
     const double rT_UFT2_y = -0.95;
-    const double rT_UFT2_z = 0.2;
+    const double rT_UFT2_z = -0.2;
     const double rT_UOT1_x = 0.1;
     const double rT_UOT1_y = -0.2;
     const double rT_UOT1_z = 0.7;
     const double rT_UOT2_x = 0.1;
     const double rT_UOT2_y = 0.2;
-    const double rT_UOT2_z = 0.95;
+    const double rT_UOT2_z = -0.95;
     const double m_dry = p[0];
     const double r_DS_S_x = p[1];
     const double r_DS_S_y = p[2];
@@ -3574,13 +3574,13 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
     {
         const double rT_BFT1_x = 0.1;
         const double rT_BFT1_y = -0.95;
-        const double rT_BFT1_z = -0.2;
+        const double rT_BFT1_z = 0.2;
         const double rT_BFT2_x = 0.1;
         const double rT_BFT2_y = 0.95;
         const double rT_BFT2_z = -0.2;
         const double rT_BOT1_x = 0.1;
         const double rT_BOT1_y = 0.2;
-        const double rT_BOT1_z = -0.95;
+        const double rT_BOT1_z = 0.95;
         const double rT_BOT2_x = 0.1;
         const double rT_BOT2_y = -0.2;
         const double rT_BOT2_z = -0.95;
@@ -3598,13 +3598,13 @@ int alina_like_outputs(const double *x, const double *u, const double *p, double
         const double rT_UFT1_z = 0.2;
         const double rT_UFT2_x = 0.1;
         const double rT_UFT2_y = -0.95;
-        const double rT_UFT2_z = 0.2;
+        const double rT_UFT2_z = -0.2;
         const double rT_UOT1_x = 0.1;
         const double rT_UOT1_y = -0.2;
         const double rT_UOT1_z = 0.7;
         const double rT_UOT2_x = 0.1;
         const double rT_UOT2_y = 0.2;
-        const double rT_UOT2_z = 0.95;
+        const double rT_UOT2_z = -0.95;
         const double m_dry = p[0];
         const double r_DS_S_x = p[1];
         const double r_DS_S_y = p[2];
