@@ -8,10 +8,9 @@
 # specific force).
 # The engine force acts at the F_S origin, 0.319 m below the CoM and 0.0047 m off it along z
 # (com_S = [0.3188, 0, -0.0047] m at t = 0; the upper oxidizer tanks of the altered Figure 12
-# positions are not quite opposite each other). Alone it would pitch the lander up to ~1 rad/s within the minute and
-# swing the pendula past 60 deg, so torque_S = com_S x F_S = [0, -18.78, 0] N m puts the thrust
-# line through the nominal CoM (a trimmed, not a controlled, engine; set it to zero to see the
-# untrimmed tumble).
+# positions are not quite opposite each other). Untrimmed, it would slowly pitch the lander, so
+# torque_S = com_S x F_S = [0, -18.78, 0] N m puts the thrust line through the nominal CoM (a
+# trimmed, not a controlled, engine).
 #
 # Disturbance: a lateral body rate of 2 deg/s about y_S, and initial pendulum angles on two
 # mode-1 pendula (BOT1_1 tilted 5 deg about y_T, BFT2_1 tilted 3 deg about z_A).
