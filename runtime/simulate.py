@@ -195,6 +195,10 @@ class Simulation:
         k = 0
         wall = time.perf_counter()
         y = self._outputs(t, x, masses)
+        if self.controller is not None:  # the first sample already flies the GNC's commands
+            self._gnc_update(t, x, y, masses)
+            next_gnc += 1.0 / sc.gnc_rate
+            y = self._outputs(t, x, masses)
         self._record(res, t, x, y, masses)
         stopped = ""
         while t < t_end - 1e-12 * max(1.0, abs(t_end)):
