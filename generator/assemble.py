@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from generator.bodies import TRI
+from generator.kernels import TRI
 from generator.layout import build_layout
 from generator.spec import VehicleSpec
 from generator.structured_solve import cholesky_solve
@@ -139,7 +139,7 @@ def blocks(pl: dict, x, u, p, call: Call, zero=0.0) -> Blocks:
 def xdot(pl: dict, x, u, p, call: Call, sqrt: Callable, zero=0.0) -> tuple[list, list]:
     """(xdot, generalized accelerations). Every pendulum is eliminated in closed form by its
     `pend_red` kernel (generator/bodies.py), the 6x6 hub system solved by Cholesky, and the
-    angle accelerations follow from `pend_acc`: the block elimination of
+    angle accelerations follow from its back-substitution terms: the block elimination of
     generator/structured_solve.py with the per-pendulum algebra done symbolically."""
     v, w, _gN, kin, g, _C = _hub(x, u, call)
     head = v + w + g
@@ -167,7 +167,13 @@ def xdot(pl: dict, x, u, p, call: Call, sqrt: Callable, zero=0.0) -> tuple[list,
     for k, (i, jj) in enumerate(TRI):
         A[i][jj] = A[jj][i] = tri[k]
     acc_h = cholesky_solve(A, rhs, sqrt)
-    acc_p = [a for kp in keep for a in call("pend_acc", kp + list(acc_h))]
+    acc_p = []
+    for kp in keep:  # (ddth_y, ddth_z) = k0 - K (dv, dw), as in the C
+        for i in range(2):
+            acc = kp[12 + i]
+            for k in range(6):
+                acc = acc - kp[6 * i + k] * acc_h[k]
+            acc_p.append(acc)
     n2 = 2 * pl["n_modes"]
     udot = list(acc_h) + acc_p
     return kin + list(acc_h) + [x[13 + n2 + k] for k in range(n2)] + acc_p, udot

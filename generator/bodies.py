@@ -28,6 +28,7 @@ import sympy as sp
 import sympy.physics.mechanics as me
 from sympy.physics.vector import partial_velocity
 
+from generator.kernels import TRI
 from generator.lower import Kernel
 
 # Input names of every kernel, in order (the C template and assemble.py fill them by position).
@@ -46,9 +47,6 @@ RIGID_IN = (*HUB_ACC, "m", "cx", "cy", "cz", "cdx", "cdy", "cdz", "cax", "cay", 
 # hub block lower triangle (21), hub right-hand side (6), back substitution K (12, 2x6 row-major)
 # and k0 (2) such that (ddth_y, ddth_z) = k0 - K (dv, dw), and det G and G_22 of the Gram matrix
 # G of e1, e2 (the joint-singularity check)
-PEND_ACC_IN = (*(f"K{i}{j}" for i in range(2) for j in range(6)), "k0", "k1",
-               "dvx", "dvy", "dvz", "dwx", "dwy", "dwz")
-# pend_acc output: the two angle accelerations, given the hub accelerations dv, dw
 # pend_out / rigid_out take the same inputs; outputs (SUMS): mass, m r (3), linear momentum (3),
 # kinetic energy, angular momentum about the F_S origin (3), all F_S components
 SUMS = 11
@@ -63,7 +61,6 @@ OUT_TANK_IN = ("fx", "fy", "fz", "dwx", "dwy", "dwz", "wx", "wy", "wz",
                "rTx", "rTy", "rTz", "xTx", "xTy", "xTz")
 # output: a_axial (specific force along the tank axis at the tank origin)
 
-TRI = [(i, j) for i in range(6) for j in range(i + 1)]
 
 
 def _syms(names) -> list[sp.Symbol]:
@@ -140,7 +137,7 @@ def _pendulum() -> tuple[Kernel, Kernel]:
     return pend, _kernel("po", s, _sums(v, w, m, r, rd))
 
 
-def _pendulum_reduced() -> tuple[Kernel, Kernel]:
+def _pendulum_reduced() -> Kernel:
     """Block elimination of one pendulum, in closed form.
 
     With J = [I, -[r x]] (bob velocity = J (v, omega) + E (dth_y, dth_z)), E = [e1 e2] and
@@ -149,7 +146,8 @@ def _pendulum_reduced() -> tuple[Kernel, Kernel]:
     accelerations leaves m J^T (I - E G^-1 E^T) J = m a a^T with a = J^T n, n = e1 x e2 / |e1 x e2|
     (I - E G^-1 E^T projects on the rod direction; |e1 x e2|^2 = det G), and the right-hand side
     J^T (n n^T F - E G^-1 tau). Back substitution: G^-1 (E^T (F/m - J (dv, dw)) + tau/m),
-    split into k0 - K (dv, dw) so that after the hub solve each pendulum costs 24 flops.
+    split into k0 - K (dv, dw) so that after the hub solve each pendulum costs 24 flops
+    (generator/assemble.py and the C template run that loop).
     A rank-one update instead of a 6x2 Schur product: the cheapest exact form."""
     s = _syms(PEND_IN)
     v, w, g = sp.Matrix(s[0:3]), sp.Matrix(s[3:6]), sp.Matrix(s[6:9])
@@ -172,11 +170,7 @@ def _pendulum_reduced() -> tuple[Kernel, Kernel]:
     EJ = sp.Matrix([[*e1, *r.cross(e1)], [*e2, *r.cross(e2)]])  # E^T J
     K = Ginv * EJ
     k0 = Ginv * (E.T * F) / m + Gt / m
-    red = _kernel("pr", s, tri + rhs + list(K) + list(k0) + [det, g22])
-
-    s = _syms(PEND_ACC_IN)
-    K, k0, acc_h = sp.Matrix(2, 6, s[0:12]), sp.Matrix(s[12:14]), sp.Matrix(s[14:20])
-    return red, _kernel("pa", s, list(k0 - K * acc_h))
+    return _kernel("pr", s, tri + rhs + list(K) + list(k0) + [det, g22])
 
 
 def _rigid() -> tuple[Kernel, Kernel]:
@@ -238,8 +232,8 @@ def _out_tank() -> Kernel:
 def body_kernels() -> dict[str, Kernel]:
     """All kernels by name (derived once per process; about 0.2 s)."""
     pend, pend_out = _pendulum()
-    pend_red, pend_acc = _pendulum_reduced()
+    pend_red = _pendulum_reduced()
     rigid, rigid_out = _rigid()
     return {"hub": _hub(), "pend_kin": _pendulum_kinematics(), "pend": pend,
-            "pend_red": pend_red, "pend_acc": pend_acc, "pend_out": pend_out, "rigid": rigid,
+            "pend_red": pend_red, "pend_out": pend_out, "rigid": rigid,
             "rigid_out": rigid_out, "out_hub": _out_hub(), "out_tank": _out_tank()}

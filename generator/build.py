@@ -16,24 +16,24 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib.metadata import version
 from pathlib import Path
-
-import casadi
-import jinja2
-import sympy
+from typing import TYPE_CHECKING
 
 from generator import __version__
 from generator.assemble import plan
-from generator.bodies import body_kernels
 from generator.emit_c import build_context, build_structured_context, render
 from generator.emit_casadi import build_functions, write_functions
-from generator.kane import SymbolicModel, derive
+from generator.kernels import load_kernels
 from generator.layout import build_layout, initial_state, nominal_parameters
-from generator.lower import lower
 from generator.vehicle import load_vehicle
+
+if TYPE_CHECKING:  # the reference derivation (sympy.physics.mechanics) loads on demand
+    from generator.kane import SymbolicModel
 
 ROOT = Path(__file__).resolve().parent.parent
 MANIFEST = "manifest.json"
+KERNEL_CACHE = ROOT / "build" / "kernels"  # vehicle-independent kernels (generator/kernels.py)
 
 
 @dataclass
@@ -47,9 +47,9 @@ class BuildResult:
 def tool_versions() -> dict[str, str]:
     return {
         "python": ".".join(platform.python_version_tuple()[:2]),
-        "sympy": sympy.__version__,
-        "casadi": casadi.__version__,
-        "jinja2": jinja2.__version__,
+        "sympy": version("sympy"),
+        "casadi": version("casadi"),
+        "jinja2": version("jinja2"),
     }
 
 
@@ -94,11 +94,13 @@ def build(
     force: bool = False,
     progress: Callable[[str], None] | None = None,
     reference: bool = False,
+    kernel_cache: Path | None = KERNEL_CACHE,
 ) -> BuildResult:
     """Generate the model of one vehicle. The default is the structured path (per-body kernels
     derived once, generator/bodies.py, and the vehicle as tables); `reference=True` derives the
     whole vehicle with one KanesMethod (generator/kane.py), as the tests' and the bench's
-    baseline. Both give the same files with the same interface."""
+    baseline. Both give the same files with the same interface. `kernel_cache`: where the
+    per-body kernels are kept between builds (None: derive them afresh)."""
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     vehicle_path = Path(vehicle_path)
@@ -117,6 +119,9 @@ def build(
     }
     t = time.perf_counter()
     if reference:
+        from generator.kane import derive
+        from generator.lower import lower
+
         say(f"{spec.name}: KanesMethod ({len(spec.tanks)} tanks, {spec.n_modes} pendula)")
         model = derive(spec, progress=lambda m: say(f"  derive: {m}"))
         say(f"  derived in {time.perf_counter() - t:.1f} s; common subexpressions")
@@ -124,12 +129,18 @@ def build(
         ctx = build_context(model, kernels, meta)
         calls = {"xdot": {"blocks": 1}, "outputs": {"blocks": 1, "outputs": 1}}
         source: SymbolicModel | dict = model
+        ops = {k: {"sympy_ops": kern.op_count(), "assignments": len(kern.assignments)}
+               for k, kern in kernels.items()}
     else:
         say(f"{spec.name}: per-body kernels, {len(spec.tanks)} tanks, {spec.n_modes} pendula")
-        kernels = body_kernels()
+        key = hashlib.sha256((generator_sha256() + json.dumps(tool_versions(), sort_keys=True))
+                             .encode()).hexdigest()[:32]
+        kernels = load_kernels(kernel_cache, key)
         source = plan(spec)
         ctx = build_structured_context(source, spec, kernels, meta)
         calls = _kernel_calls(len(spec.tanks), spec.n_modes)
+        ops = {k: {"sympy_ops": kern.sympy_ops, "assignments": kern.n_assignments}
+               for k, kern in kernels.items()}
     say(f"  kernels ready in {time.perf_counter() - t:.1f} s; emitting")
 
     lay = build_layout(spec)
@@ -137,8 +148,6 @@ def build(
     ctx["initial_state"] = [repr(v) for v in initial_state(spec)]
     c_files = render(ctx)
     funcs = build_functions(source, kernels)
-    ops = {k: {"sympy_ops": kern.op_count(), "assignments": len(kern.assignments)}
-           for k, kern in kernels.items()}
 
     out_root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{spec.name}.", dir=out_root))
@@ -192,8 +201,7 @@ def build(
 
 def _kernel_calls(n_tanks: int, n_modes: int) -> dict[str, dict[str, int]]:
     """How often one call of the C xdot / outputs function evaluates each per-body kernel."""
-    xdot = {"hub": 1, "rigid": 1 + n_tanks, "pend_kin": n_modes, "pend_red": n_modes,
-            "pend_acc": n_modes}
+    xdot = {"hub": 1, "rigid": 1 + n_tanks, "pend_kin": n_modes, "pend_red": n_modes}
     out = {**xdot, "rigid_out": 1 + n_tanks, "pend_out": n_modes, "out_hub": 1,
            "out_tank": n_tanks}
     out["hub"], out["pend_kin"] = 2, 2 * n_modes

@@ -6,43 +6,57 @@ kernels (the same assignment lists the CasADi emitter uses).
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import jinja2
-import sympy as sp
-from sympy.printing.c import C99CodePrinter
 
-from generator.bodies import TRI
-from generator.kane import SymbolicModel
+from generator.kernels import TRI, CompiledKernel
 from generator.layout import build_layout, describe
-from generator.lower import Kernel
 from generator.spec import VehicleSpec
+
+if TYPE_CHECKING:  # sympy only where expressions are printed: cached kernels need none
+    import sympy as sp
+
+    from generator.kane import SymbolicModel
+    from generator.lower import Kernel
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates" / "c"
 
 
-class _Printer(C99CodePrinter):
-    """C99 printer that writes small integer powers as products (no pow() call)."""
+@lru_cache(maxsize=1)
+def _printer():
+    from sympy.printing.c import C99CodePrinter
 
-    def _print_Pow(self, expr):
-        e = expr.exp
-        if e.is_Integer and 2 <= int(e) <= 4:
-            b = self.parenthesize(expr.base, 100)
-            return "(" + "*".join([b] * int(e)) + ")"
-        if e.is_Integer and -4 <= int(e) <= -1:
-            b = self.parenthesize(expr.base, 100)
-            return "(1.0/(" + "*".join([b] * -int(e)) + "))"
-        return super()._print_Pow(expr)
+    class _Printer(C99CodePrinter):
+        """C99 printer that writes small integer powers as products (no pow() call)."""
 
-    def _print_Float(self, expr):
-        return repr(float(expr))
+        def _print_Pow(self, expr):
+            e = expr.exp
+            if e.is_Integer and 2 <= int(e) <= 4:
+                b = self.parenthesize(expr.base, 100)
+                return "(" + "*".join([b] * int(e)) + ")"
+            if e.is_Integer and -4 <= int(e) <= -1:
+                b = self.parenthesize(expr.base, 100)
+                return "(1.0/(" + "*".join([b] * -int(e)) + "))"
+            return super()._print_Pow(expr)
 
+        def _print_Float(self, expr):
+            return repr(float(expr))
 
-_PRINTER = _Printer()
+    return _Printer()
 
 
 def c_expr(expr: sp.Expr) -> str:
-    return _PRINTER.doprint(expr)
+    return _printer().doprint(expr)
+
+
+def kernel_c(kernel: Kernel) -> dict:
+    """C text of a per-body kernel (generator/bodies.py): its inputs come from `in`."""
+    ctx = _kernel_context(kernel, {s: ("in", i) for i, s in enumerate(kernel.inputs)}, [])
+    return {"reads": [{"name": r["name"], "index": r["index"]} for r in ctx["reads"]],
+            "assigns": ctx["assigns"], "results": ctx["results"]}
 
 
 def _kernel_context(kernel: Kernel, sources: dict[sp.Symbol, tuple[str, int]], consts) -> dict:
@@ -87,6 +101,16 @@ def _names(names, macro_prefix: str) -> list[dict]:
     return out
 
 
+# Where the per-body kernels' results go in C: (array, count, "=" or "+="), in result order.
+# Accumulating in place saves a copy and a loop per body; the template passes the arrays.
+KERNEL_OUTPUTS: dict[str, tuple[tuple[str, int, str], ...]] = {
+    "rigid": (("tri", 21, "+="), ("rhs", 6, "+=")),
+    "pend_red": (("tri", 21, "+="), ("rhs", 6, "+="), ("keep", 14, "="), ("chk", 2, "=")),
+    "rigid_out": (("sums", 11, "+="),),
+    "pend_out": (("sums", 11, "+="),),
+}
+
+
 def _common(spec: VehicleSpec, meta: dict) -> dict:
     lay = build_layout(spec)
     name = spec.name
@@ -127,15 +151,19 @@ def build_context(model: SymbolicModel, kernels: dict[str, Kernel], meta: dict) 
     }
 
 
-def build_structured_context(pl: dict, spec: VehicleSpec, kernels: dict[str, Kernel],
+def build_structured_context(pl: dict, spec: VehicleSpec, kernels: dict[str, CompiledKernel],
                              meta: dict) -> dict:
     """Context of the structured path: the per-body kernels and the vehicle's tables."""
     ks = []
     for key, kern in kernels.items():
-        sources = {s: ("in", i) for i, s in enumerate(kern.inputs)}
-        ctx = _kernel_context(kern, sources, [])
-        ks.append({"name": key, "reads": ctx["reads"], "assigns": ctx["assigns"],
-                   "results": ctx["results"]})
+        segments = KERNEL_OUTPUTS.get(key, (("out", len(kern.results), "="),))
+        if sum(n for _a, n, _op in segments) != len(kern.results):
+            raise AssertionError(f"kernel {key}: output segments do not match its results")
+        stores, it = [], iter(kern.results)
+        for array, n, op in segments:
+            stores += [{"lhs": f"{array}[{i}]", "op": op, "expr": next(it)} for i in range(n)]
+        ks.append({"name": key, "reads": kern.reads, "assigns": kern.assigns,
+                   "stores": stores, "arrays": [a for a, _n, _op in segments]})
     tanks = [{"p": t["p"], "aligned": int(t["aligned"]), "r": [repr(v) for v in t["r"]],
               "C": [repr(v) for v in t["C"]]} for t in pl["tanks"]]
     return {

@@ -7,32 +7,36 @@ functions are exact and differentiable (CasADi AD gives the linearisations).
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import casadi as ca
-import sympy as sp
 
-from generator.kane import SymbolicModel
-from generator.lower import Kernel
+from generator.kernels import CompiledKernel
 from generator.structured_solve import solve_arrowhead
 
-_FUNCS = {
-    sp.sin: ca.sin,
-    sp.cos: ca.cos,
-    sp.tan: ca.tan,
-    sp.exp: ca.exp,
-    sp.log: ca.log,
-    sp.Abs: ca.fabs,
-    sp.asin: ca.asin,
-    sp.acos: ca.acos,
-    sp.atan: ca.atan,
-}
+if TYPE_CHECKING:  # sympy only where expressions are translated: cached kernels need none
+    import sympy as sp
+
+    from generator.kane import SymbolicModel
+    from generator.lower import Kernel
+
+
+@lru_cache(maxsize=1)
+def _sympy_table():
+    import sympy as sp
+
+    funcs = {sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
+             sp.Abs: ca.fabs, sp.asin: ca.asin, sp.acos: ca.acos, sp.atan: ca.atan}
+    return funcs, sp.Rational(1, 2), sp.atan2
 
 
 def to_sx(expr: sp.Expr, env: dict, cache: dict):
     """sympy -> SX; `env` maps symbols to SX, `cache` memoises sub-expressions."""
     if expr in cache:
         return cache[expr]
+    funcs, half, atan2 = _sympy_table()
     if expr.is_Symbol:
         out = env[expr]
     elif expr.is_Number:
@@ -50,18 +54,18 @@ def to_sx(expr: sp.Expr, env: dict, cache: dict):
     elif expr.is_Pow:
         base = to_sx(expr.base, env, cache)
         e = expr.exp
-        if e == sp.Rational(1, 2):
+        if e == half:
             out = ca.sqrt(base)
-        elif e == -sp.Rational(1, 2):
+        elif e == -half:
             out = 1 / ca.sqrt(base)
         elif e.is_Integer:
             n = int(e)
             out = ca.constpow(base, n) if n >= 0 else 1 / ca.constpow(base, -n)
         else:
             out = base ** to_sx(e, env, cache)
-    elif expr.func in _FUNCS:
-        out = _FUNCS[expr.func](to_sx(expr.args[0], env, cache))
-    elif expr.func == sp.atan2:
+    elif expr.func in funcs:
+        out = funcs[expr.func](to_sx(expr.args[0], env, cache))
+    elif expr.func == atan2:
         out = ca.atan2(to_sx(expr.args[0], env, cache), to_sx(expr.args[1], env, cache))
     else:
         raise NotImplementedError(f"no CasADi translation for {expr.func}")
@@ -78,7 +82,7 @@ def eval_kernel(kernel: Kernel, env: dict) -> list:
 
 
 def build_functions(
-    model: SymbolicModel | dict, kernels: dict[str, Kernel]
+    model: SymbolicModel | dict, kernels: dict[str, Kernel] | dict[str, CompiledKernel]
 ) -> dict[str, ca.Function]:
     """The five CasADi functions, from the reference derivation (a SymbolicModel and its lowered
     kernels) or from a structured plan (generator/assemble.py) and the per-body kernels."""
@@ -185,11 +189,12 @@ def kernel_function(kernel: Kernel) -> ca.Function:
     return ca.Function(kernel.name, [inp], [ca.vertcat(*eval_kernel(kernel, env))])
 
 
-def build_structured(pl: dict, name: str, kernels: dict[str, Kernel]) -> dict[str, ca.Function]:
+def build_structured(pl: dict, name: str,
+                     kernels: dict[str, CompiledKernel]) -> dict[str, ca.Function]:
     """The same five functions from the per-body kernels, assembled by generator/assemble.py."""
     from generator import assemble
 
-    fns = {k: kernel_function(kern) for k, kern in kernels.items()}
+    fns = {k: kern.function for k, kern in kernels.items()}
 
     def call(key: str, args: list) -> list:
         out = fns[key](ca.vertcat(*[ca.SX(a) if isinstance(a, float) else a for a in args]))

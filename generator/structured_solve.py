@@ -50,25 +50,32 @@ def solve_arrowhead(
 
 
 def cholesky_solve(S: Sequence[Sequence], r: Sequence, sqrt: Callable) -> list:
-    """Solve S a = r for symmetric positive definite S (lower triangle used)."""
+    """Solve S a = r for symmetric positive definite S (lower triangle used). The reciprocals
+    of the diagonal are formed once: n divisions instead of n(n+3)/2 (they are the slow,
+    dependent operations)."""
     n = len(r)
     L = [[0.0] * n for _ in range(n)]
+    inv = [0.0] * n
     for i in range(n):
         for j in range(i + 1):
             acc = S[i][j]
             for k in range(j):
                 acc = acc - L[i][k] * L[j][k]
-            L[i][j] = sqrt(acc) if i == j else acc / L[j][j]
+            if i == j:
+                L[i][i] = sqrt(acc)
+                inv[i] = 1.0 / L[i][i]
+            else:
+                L[i][j] = acc * inv[j]
     y = [0.0] * n
     for i in range(n):
         acc = r[i]
         for k in range(i):
             acc = acc - L[i][k] * y[k]
-        y[i] = acc / L[i][i]
+        y[i] = acc * inv[i]
     a = [0.0] * n
     for i in reversed(range(n)):
         acc = y[i]
         for k in range(i + 1, n):
             acc = acc - L[k][i] * a[k]
-        a[i] = acc / L[i][i]
+        a[i] = acc * inv[i]
     return a

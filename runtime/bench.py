@@ -2,8 +2,9 @@
 measured in the same run, as a ratio ours / baseline. Issue 7 targets in brackets.
 
 - regenerate: alina_like with one tank moved by 1 cm, in a fresh process: derive + emit CasADi
-  + emit C + compile [<= 3 s]; baseline: the same with the reference derivation (one plain
-  KanesMethod for the whole vehicle, generator/kane.py) and its C;
+  + emit C + compile [<= 3 s] (the vehicle-independent kernels from their cache, and once more
+  derived afresh); baseline: the same with the reference derivation (one plain KanesMethod for
+  the whole vehicle, generator/kane.py) and its C;
 - xdot: one C evaluation of the state derivative, mass-matrix solve included [<= 2 us];
   baseline: CasADi-generated C of the reference M and f with CasADi's dense LDL solve
   (the reference derivation's own C, with the block solve, is shown too);
@@ -31,7 +32,7 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from generator.build import ROOT, build
+from generator.build import KERNEL_CACHE, ROOT, build
 from runtime.model import load_model
 
 FLAGS = ["-std=c99", "-O2"]  # the optimisation level runtime/model.py compiles with
@@ -170,14 +171,16 @@ def c_rk4_loop(model, seconds: float = 600.0, h: float = 0.01) -> float:
         return float(out[0])
 
 
-def cold_regenerate(vehicle: Path, tmp: Path, reference: bool) -> dict:
-    """Move the first tank by 1 cm, then generate and compile in a fresh Python process."""
+def cold_regenerate(vehicle: Path, tmp: Path, reference: bool, tag: str,
+                    kernel_cache: Path | None = KERNEL_CACHE) -> dict:
+    """Move the first tank by 1 cm, then generate and compile in a fresh Python process.
+    The per-body kernels come from `kernel_cache` (vehicle independent; None: derived)."""
     doc = yaml.safe_load(vehicle.read_text())
     doc["tanks"][0]["position"][0] += 0.01
-    tag = "reference" if reference else "ours"
     path = tmp / tag / vehicle.name
     path.parent.mkdir(parents=True)
     path.write_text(yaml.safe_dump(doc))
+    kc = "None" if kernel_cache is None else f"Path({str(kernel_cache)!r})"
     code = (
         "import time\n"
         "t0 = time.perf_counter()\n"
@@ -185,7 +188,7 @@ def cold_regenerate(vehicle: Path, tmp: Path, reference: bool) -> dict:
         "from generator.build import build\n"
         "from runtime.model import compile_shared\n"
         f"r = build({str(path)!r}, {str(tmp / tag / 'gen')!r}, force=True,"
-        f" reference={reference})\n"
+        f" reference={reference}, kernel_cache={kc})\n"
         "t1 = time.perf_counter()\n"
         f"compile_shared(r.out_dir / (r.name + '_model.c'), cache=Path({str(tmp / tag)!r}))\n"
         "t2 = time.perf_counter()\n"
@@ -243,15 +246,20 @@ def main() -> int:
         tmp = Path(tmp_name)
         print("cold regenerate of alina_like after moving one tank (fresh process) ...",
               flush=True)
-        ours = cold_regenerate(vehicle, tmp, reference=False)
-        base = cold_regenerate(vehicle, tmp, reference=True)
+        build(vehicle, tmp / "warm", force=True)  # the kernels are in the cache from now on
+        ours = cold_regenerate(vehicle, tmp, False, "ours")
+        fresh = cold_regenerate(vehicle, tmp, False, "fresh_kernels", kernel_cache=None)
+        base = cold_regenerate(vehicle, tmp, True, "reference")
         o_tot, b_tot = ours["generate_s"] + ours["compile_s"], base["generate_s"] + base[
             "compile_s"]
-        out["regenerate"] = {"ours": ours, "baseline": base, "ours_s": o_tot,
+        f_tot = fresh["generate_s"] + fresh["compile_s"]
+        out["regenerate"] = {"ours": ours, "ours_kernels_derived": fresh, "baseline": base,
+                             "ours_s": o_tot, "ours_kernels_derived_s": f_tot,
                              "baseline_s": b_tot, "ratio": _ratio(o_tot, b_tot),
                              "target_s": 3.0}
         print(f"  ours {o_tot:.2f} s (generate {ours['generate_s']:.2f} + compile "
               f"{ours['compile_s']:.2f}; {ours['process_s']:.2f} s with interpreter start)\n"
+              f"  ours with the kernels derived too (empty kernel cache) {f_tot:.2f} s\n"
               f"  baseline {b_tot:.2f} s (KanesMethod etc. {base['generate_s']:.2f} + compile "
               f"{base['compile_s']:.2f}); ratio {_ratio(o_tot, b_tot):.3f}  [target <= 3 s]",
               flush=True)

@@ -183,7 +183,7 @@ def test_kernels_are_vehicle_independent_and_manifest_records_costs(pair):
     src1 = (f1["c"].folder / "one_tank_model.c").read_text()
     src2 = (f2["c"].folder / "alina_like_model.c").read_text()
     kernels = [k for k in man1["c_function_bytes"] if k.startswith("k_")]
-    assert {"k_pend", "k_pend_red", "k_pend_acc", "k_rigid", "k_hub"} <= set(kernels)
+    assert {"k_pend", "k_pend_red", "k_rigid", "k_hub"} <= set(kernels)
     for k in kernels:
         assert man1["c_function_bytes"][k] == man2["c_function_bytes"][k], k
         start = src1.index(f"static void {k}(")
@@ -225,3 +225,19 @@ def test_cost_is_linear_in_the_number_of_tanks(tmp_path, k):
         per_tank_a = (series[1] - series[0]) / (k - 1)
         per_tank_b = (series[2] - series[1]) / k
         assert per_tank_b == pytest.approx(per_tank_a, rel=0.05), series
+
+
+def test_kernel_cache_gives_the_same_files(tmp_path):
+    """Kernels derived now, stored in an empty cache, or loaded from it: identical outputs."""
+    src = ROOT / "vehicles" / "three_tank.yaml"
+    cache = tmp_path / "kernels"
+    outs = []
+    for i, kc in enumerate((None, cache, cache)):
+        outs.append(build(src, tmp_path / f"gen{i}", force=True, kernel_cache=kc).out_dir)
+        if kc is not None:
+            assert len(list(cache.iterdir())) == 1  # one folder per generator version
+    names = sorted(p.name for p in outs[0].iterdir())
+    for other in outs[1:]:
+        assert sorted(p.name for p in other.iterdir()) == names
+        for n in names:
+            assert (outs[0] / n).read_bytes() == (other / n).read_bytes(), n

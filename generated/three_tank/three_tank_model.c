@@ -564,7 +564,7 @@ static void k_pend(const double *in, double *out)
 }
 
 /* Kernel pend_red (generator/bodies.py): the same code for every vehicle. */
-static void k_pend_red(const double *in, double *out)
+static void k_pend_red(const double *in, double *tri, double *rhs, double *keep, double *chk)
 {
     const double vx = in[0];
     const double vy = in[1];
@@ -638,80 +638,53 @@ static void k_pend_red(const double *in, double *out)
     const double pr_c42 = (1.0/(m));
     const double pr_c43 = e1x*pr_c28 + e1y*pr_c27 + e1z*pr_c25;
     const double pr_c44 = e2x*pr_c28 + e2y*pr_c27 + e2z*pr_c25;
-    out[0] = (pr_c0*pr_c0)*pr_c6;
-    out[1] = pr_c7*pr_c8;
-    out[2] = pr_c6*(pr_c7*pr_c7);
-    out[3] = pr_c8*pr_c9;
-    out[4] = pr_c10*pr_c9;
-    out[5] = pr_c6*(pr_c9*pr_c9);
-    out[6] = pr_c11*pr_c8;
-    out[7] = pr_c10*pr_c11;
-    out[8] = pr_c11*pr_c12;
-    out[9] = (pr_c11*pr_c11)*pr_c6;
-    out[10] = pr_c13*pr_c8;
-    out[11] = pr_c10*pr_c13;
-    out[12] = pr_c12*pr_c13;
-    out[13] = pr_c13*pr_c14;
-    out[14] = (pr_c13*pr_c13)*pr_c6;
-    out[15] = pr_c15*pr_c8;
-    out[16] = pr_c10*pr_c15;
-    out[17] = pr_c12*pr_c15;
-    out[18] = pr_c14*pr_c15;
-    out[19] = pr_c13*pr_c15*pr_c6;
-    out[20] = (pr_c15*pr_c15)*pr_c6;
-    out[21] = pr_c30;
-    out[22] = pr_c31;
-    out[23] = pr_c32;
-    out[24] = -pr_c31*rz + pr_c32*ry;
-    out[25] = pr_c30*rz - pr_c32*rx;
-    out[26] = -pr_c30*ry + pr_c31*rx;
-    out[27] = e1x*pr_c33 + e2x*pr_c34;
-    out[28] = e1y*pr_c33 + e2y*pr_c34;
-    out[29] = e1z*pr_c33 + e2z*pr_c34;
-    out[30] = pr_c33*pr_c35 + pr_c34*pr_c36;
-    out[31] = pr_c33*pr_c37 + pr_c34*pr_c38;
-    out[32] = pr_c33*pr_c39 + pr_c34*pr_c40;
-    out[33] = e1x*pr_c34 + e2x*pr_c41;
-    out[34] = e1y*pr_c34 + e2y*pr_c41;
-    out[35] = e1z*pr_c34 + e2z*pr_c41;
-    out[36] = pr_c34*pr_c35 + pr_c36*pr_c41;
-    out[37] = pr_c34*pr_c37 + pr_c38*pr_c41;
-    out[38] = pr_c34*pr_c39 + pr_c40*pr_c41;
-    out[39] = pr_c19*pr_c42 + pr_c42*(pr_c33*pr_c43 + pr_c34*pr_c44);
-    out[40] = pr_c20*pr_c42 + pr_c42*(pr_c34*pr_c43 + pr_c41*pr_c44);
-    out[41] = pr_c4;
-    out[42] = pr_c3;
-}
-
-/* Kernel pend_acc (generator/bodies.py): the same code for every vehicle. */
-static void k_pend_acc(const double *in, double *out)
-{
-    const double K00 = in[0];
-    const double K01 = in[1];
-    const double K02 = in[2];
-    const double K03 = in[3];
-    const double K04 = in[4];
-    const double K05 = in[5];
-    const double K10 = in[6];
-    const double K11 = in[7];
-    const double K12 = in[8];
-    const double K13 = in[9];
-    const double K14 = in[10];
-    const double K15 = in[11];
-    const double k0 = in[12];
-    const double k1 = in[13];
-    const double dvx = in[14];
-    const double dvy = in[15];
-    const double dvz = in[16];
-    const double dwx = in[17];
-    const double dwy = in[18];
-    const double dwz = in[19];
-    out[0] = -K00*dvx - K01*dvy - K02*dvz - K03*dwx - K04*dwy - K05*dwz + k0;
-    out[1] = -K10*dvx - K11*dvy - K12*dvz - K13*dwx - K14*dwy - K15*dwz + k1;
+    tri[0] += (pr_c0*pr_c0)*pr_c6;
+    tri[1] += pr_c7*pr_c8;
+    tri[2] += pr_c6*(pr_c7*pr_c7);
+    tri[3] += pr_c8*pr_c9;
+    tri[4] += pr_c10*pr_c9;
+    tri[5] += pr_c6*(pr_c9*pr_c9);
+    tri[6] += pr_c11*pr_c8;
+    tri[7] += pr_c10*pr_c11;
+    tri[8] += pr_c11*pr_c12;
+    tri[9] += (pr_c11*pr_c11)*pr_c6;
+    tri[10] += pr_c13*pr_c8;
+    tri[11] += pr_c10*pr_c13;
+    tri[12] += pr_c12*pr_c13;
+    tri[13] += pr_c13*pr_c14;
+    tri[14] += (pr_c13*pr_c13)*pr_c6;
+    tri[15] += pr_c15*pr_c8;
+    tri[16] += pr_c10*pr_c15;
+    tri[17] += pr_c12*pr_c15;
+    tri[18] += pr_c14*pr_c15;
+    tri[19] += pr_c13*pr_c15*pr_c6;
+    tri[20] += (pr_c15*pr_c15)*pr_c6;
+    rhs[0] += pr_c30;
+    rhs[1] += pr_c31;
+    rhs[2] += pr_c32;
+    rhs[3] += -pr_c31*rz + pr_c32*ry;
+    rhs[4] += pr_c30*rz - pr_c32*rx;
+    rhs[5] += -pr_c30*ry + pr_c31*rx;
+    keep[0] = e1x*pr_c33 + e2x*pr_c34;
+    keep[1] = e1y*pr_c33 + e2y*pr_c34;
+    keep[2] = e1z*pr_c33 + e2z*pr_c34;
+    keep[3] = pr_c33*pr_c35 + pr_c34*pr_c36;
+    keep[4] = pr_c33*pr_c37 + pr_c34*pr_c38;
+    keep[5] = pr_c33*pr_c39 + pr_c34*pr_c40;
+    keep[6] = e1x*pr_c34 + e2x*pr_c41;
+    keep[7] = e1y*pr_c34 + e2y*pr_c41;
+    keep[8] = e1z*pr_c34 + e2z*pr_c41;
+    keep[9] = pr_c34*pr_c35 + pr_c36*pr_c41;
+    keep[10] = pr_c34*pr_c37 + pr_c38*pr_c41;
+    keep[11] = pr_c34*pr_c39 + pr_c40*pr_c41;
+    keep[12] = pr_c19*pr_c42 + pr_c42*(pr_c33*pr_c43 + pr_c34*pr_c44);
+    keep[13] = pr_c20*pr_c42 + pr_c42*(pr_c34*pr_c43 + pr_c41*pr_c44);
+    chk[0] = pr_c4;
+    chk[1] = pr_c3;
 }
 
 /* Kernel pend_out (generator/bodies.py): the same code for every vehicle. */
-static void k_pend_out(const double *in, double *out)
+static void k_pend_out(const double *in, double *sums)
 {
     const double vx = in[0];
     const double vy = in[1];
@@ -729,21 +702,21 @@ static void k_pend_out(const double *in, double *out)
     const double po_c0 = rdx - ry*wz + rz*wy + vx;
     const double po_c1 = rdy + rx*wz - rz*wx + vy;
     const double po_c2 = rdz - rx*wy + ry*wx + vz;
-    out[0] = m;
-    out[1] = m*rx;
-    out[2] = m*ry;
-    out[3] = m*rz;
-    out[4] = m*po_c0;
-    out[5] = m*po_c1;
-    out[6] = m*po_c2;
-    out[7] = (1.0/2.0)*m*((po_c0*po_c0) + (po_c1*po_c1) + (po_c2*po_c2));
-    out[8] = m*(-po_c1*rz + po_c2*ry);
-    out[9] = m*(po_c0*rz - po_c2*rx);
-    out[10] = m*(-po_c0*ry + po_c1*rx);
+    sums[0] += m;
+    sums[1] += m*rx;
+    sums[2] += m*ry;
+    sums[3] += m*rz;
+    sums[4] += m*po_c0;
+    sums[5] += m*po_c1;
+    sums[6] += m*po_c2;
+    sums[7] += (1.0/2.0)*m*((po_c0*po_c0) + (po_c1*po_c1) + (po_c2*po_c2));
+    sums[8] += m*(-po_c1*rz + po_c2*ry);
+    sums[9] += m*(po_c0*rz - po_c2*rx);
+    sums[10] += m*(-po_c0*ry + po_c1*rx);
 }
 
 /* Kernel rigid (generator/bodies.py): the same code for every vehicle. */
-static void k_rigid(const double *in, double *out)
+static void k_rigid(const double *in, double *tri, double *rhs)
 {
     const double vx = in[0];
     const double vy = in[1];
@@ -785,37 +758,37 @@ static void k_rigid(const double *in, double *out)
     const double rc_c12 = Jxy*wx + Jyy*wy + Jyz*wz;
     const double rc_c13 = Jxz*wx + Jyz*wy + Jzz*wz;
     const double rc_c14 = Jxx*wx + Jxy*wy + Jxz*wz;
-    out[0] = m;
-    out[1] = 0;
-    out[2] = m;
-    out[3] = 0;
-    out[4] = 0;
-    out[5] = m;
-    out[6] = 0;
-    out[7] = -rc_c0;
-    out[8] = rc_c1;
-    out[9] = Jxx + m*(rc_c2 + rc_c3);
-    out[10] = rc_c0;
-    out[11] = 0;
-    out[12] = -rc_c4;
-    out[13] = Jxy - cx*rc_c1;
-    out[14] = Jyy + m*(rc_c3 + rc_c5);
-    out[15] = -rc_c1;
-    out[16] = rc_c4;
-    out[17] = 0;
-    out[18] = Jxz - cx*rc_c0;
-    out[19] = Jyz - cy*rc_c0;
-    out[20] = Jzz + m*(rc_c2 + rc_c5);
-    out[21] = m*rc_c8;
-    out[22] = m*rc_c10;
-    out[23] = m*rc_c11;
-    out[24] = -rc_c0*rc_c10 + rc_c1*rc_c11 + rc_c12*wz - rc_c13*wy;
-    out[25] = cz*m*rc_c8 - rc_c11*rc_c4 + rc_c13*wx - rc_c14*wz;
-    out[26] = -rc_c1*rc_c8 + rc_c10*rc_c4 - rc_c12*wx + rc_c14*wy;
+    tri[0] += m;
+    tri[1] += 0;
+    tri[2] += m;
+    tri[3] += 0;
+    tri[4] += 0;
+    tri[5] += m;
+    tri[6] += 0;
+    tri[7] += -rc_c0;
+    tri[8] += rc_c1;
+    tri[9] += Jxx + m*(rc_c2 + rc_c3);
+    tri[10] += rc_c0;
+    tri[11] += 0;
+    tri[12] += -rc_c4;
+    tri[13] += Jxy - cx*rc_c1;
+    tri[14] += Jyy + m*(rc_c3 + rc_c5);
+    tri[15] += -rc_c1;
+    tri[16] += rc_c4;
+    tri[17] += 0;
+    tri[18] += Jxz - cx*rc_c0;
+    tri[19] += Jyz - cy*rc_c0;
+    tri[20] += Jzz + m*(rc_c2 + rc_c5);
+    rhs[0] += m*rc_c8;
+    rhs[1] += m*rc_c10;
+    rhs[2] += m*rc_c11;
+    rhs[3] += -rc_c0*rc_c10 + rc_c1*rc_c11 + rc_c12*wz - rc_c13*wy;
+    rhs[4] += cz*m*rc_c8 - rc_c11*rc_c4 + rc_c13*wx - rc_c14*wz;
+    rhs[5] += -rc_c1*rc_c8 + rc_c10*rc_c4 - rc_c12*wx + rc_c14*wy;
 }
 
 /* Kernel rigid_out (generator/bodies.py): the same code for every vehicle. */
-static void k_rigid_out(const double *in, double *out)
+static void k_rigid_out(const double *in, double *sums)
 {
     const double vx = in[0];
     const double vy = in[1];
@@ -842,17 +815,17 @@ static void k_rigid_out(const double *in, double *out)
     const double ro_c3 = Jxx*wx + Jxy*wy + Jxz*wz;
     const double ro_c4 = Jxy*wx + Jyy*wy + Jyz*wz;
     const double ro_c5 = Jxz*wx + Jyz*wy + Jzz*wz;
-    out[0] = m;
-    out[1] = cx*m;
-    out[2] = cy*m;
-    out[3] = cz*m;
-    out[4] = m*ro_c0;
-    out[5] = m*ro_c1;
-    out[6] = m*ro_c2;
-    out[7] = (1.0/2.0)*m*((ro_c0*ro_c0) + (ro_c1*ro_c1) + (ro_c2*ro_c2)) + (1.0/2.0)*ro_c3*wx + (1.0/2.0)*ro_c4*wy + (1.0/2.0)*ro_c5*wz;
-    out[8] = m*(cy*ro_c2 - cz*ro_c1) + ro_c3;
-    out[9] = m*(-cx*ro_c2 + cz*ro_c0) + ro_c4;
-    out[10] = m*(cx*ro_c1 - cy*ro_c0) + ro_c5;
+    sums[0] += m;
+    sums[1] += cx*m;
+    sums[2] += cy*m;
+    sums[3] += cz*m;
+    sums[4] += m*ro_c0;
+    sums[5] += m*ro_c1;
+    sums[6] += m*ro_c2;
+    sums[7] += (1.0/2.0)*m*((ro_c0*ro_c0) + (ro_c1*ro_c1) + (ro_c2*ro_c2)) + (1.0/2.0)*ro_c3*wx + (1.0/2.0)*ro_c4*wy + (1.0/2.0)*ro_c5*wz;
+    sums[8] += m*(cy*ro_c2 - cz*ro_c1) + ro_c3;
+    sums[9] += m*(-cx*ro_c2 + cz*ro_c0) + ro_c4;
+    sums[10] += m*(cx*ro_c1 - cy*ro_c0) + ro_c5;
 }
 
 /* Kernel out_hub (generator/bodies.py): the same code for every vehicle. */
@@ -991,12 +964,10 @@ static void hub_terms(const double *x, const double *u, double *hub, double *hea
     }
 }
 
-static void dry_inputs(const double *p, const double *head, double *in)
+/* the kernels' inputs: in[0..8] (v_SN_S, omega_SN_S, g_S) are set once by the caller */
+static void dry_inputs(const double *p, double *in)
 {
     int i;
-    for (i = 0; i < 9; ++i) {
-        in[i] = head[i];
-    }
     in[9] = p[0];
     for (i = 0; i < 3; ++i) {
         in[10 + i] = p[1 + i];
@@ -1009,15 +980,11 @@ static void dry_inputs(const double *p, const double *head, double *in)
 }
 
 /* the nonsloshing liquid of tank t: a rigid body at h0 on the tank axis */
-static void tank_inputs(const struct tank_row *t, const double *p, const double *head,
-                        double *in)
+static void tank_inputs(const struct tank_row *t, const double *p, double *in)
 {
     const double *q = p + t->p;  /* m0, h0, I0_xx, I0_yy, I0_zz, dh0, ddh0 */
     const double *C = t->C;
     int i;
-    for (i = 0; i < 9; ++i) {
-        in[i] = head[i];
-    }
     in[9] = q[0];
     for (i = 0; i < 3; ++i) {
         in[10 + i] = t->r[i] + q[1] * C[3 * i];
@@ -1042,11 +1009,11 @@ static void tank_inputs(const struct tank_row *t, const double *p, const double 
 
 /* pendulum m: kernel inputs, and its bob position and velocity relative to F_S */
 static void mode_inputs(int m, const double *x, const double *u, const double *p,
-                        const double *head, double *in)
+                        double *in)
 {
     const struct tank_row *t = TANKS + MODES[m].tank;
     const double *q = p + MODES[m].p;  /* m, l, h, dl, ddl, dh, ddh */
-    double kin_in[10], kin[15];
+    double kin_in[10];
     int i, k;
     kin_in[0] = x[13 + 2 * m];
     kin_in[1] = x[14 + 2 * m];
@@ -1055,23 +1022,16 @@ static void mode_inputs(int m, const double *x, const double *u, const double *p
     for (i = 0; i < 6; ++i) {
         kin_in[4 + i] = q[1 + i];
     }
-    k_pend_kin(kin_in, kin);
-    for (i = 0; i < 9; ++i) {
-        in[i] = head[i];
-    }
+    k_pend_kin(kin_in, in + 12);  /* r, e1, e2, rd, ra in tank axes */
     in[9] = q[0];
     in[10] = u[9 + 2 * m];
     in[11] = u[10 + 2 * m];
-    if (t->aligned) {
-        for (i = 0; i < 15; ++i) {
-            in[12 + i] = kin[i];
-        }
-    } else {  /* tank axes -> F_S components */
+    if (!t->aligned) {  /* tank axes -> F_S components */
         for (k = 0; k < 5; ++k) {
-            const double *a = kin + 3 * k;
+            double *a = in + 12 + 3 * k;
+            const double a0 = a[0], a1 = a[1], a2 = a[2];
             for (i = 0; i < 3; ++i) {
-                in[12 + 3 * k + i] = t->C[3 * i] * a[0] + t->C[3 * i + 1] * a[1]
-                                     + t->C[3 * i + 2] * a[2];
+                a[i] = t->C[3 * i] * a0 + t->C[3 * i + 1] * a1 + t->C[3 * i + 2] * a2;
             }
         }
     }
@@ -1094,7 +1054,7 @@ static const int TRI_J[21] = {
  */
 static void blocks(const double *x, const double *u, const double *p, double *blk)
 {
-    double hub[19], head[9], in[27], out[45], tri[21];
+    double hub[19], head[9], in[27], out[45], tri[21] = {0.0};
     double *fh = blk + OFF_FH;
     int i, k, m;
     hub_terms(x, u, hub, head);
@@ -1104,26 +1064,17 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     for (i = 0; i < 6; ++i) {
         fh[i] = u[i];  /* external force at the F_S origin and torque about it */
     }
-    dry_inputs(p, head, in);
-    k_rigid(in, out);
-    for (i = 0; i < 21; ++i) {
-        tri[i] = out[i];
+    for (i = 0; i < 9; ++i) {
+        in[i] = head[i];
     }
-    for (i = 0; i < 6; ++i) {
-        fh[i] += out[21 + i];
-    }
+    dry_inputs(p, in);
+    k_rigid(in, tri, fh);
     for (k = 0; k < NT; ++k) {
-        tank_inputs(TANKS + k, p, head, in);
-        k_rigid(in, out);
-        for (i = 0; i < 21; ++i) {
-            tri[i] += out[i];
-        }
-        for (i = 0; i < 6; ++i) {
-            fh[i] += out[21 + i];
-        }
+        tank_inputs(TANKS + k, p, in);
+        k_rigid(in, tri, fh);
     }
     for (m = 0; m < NM; ++m) {
-        mode_inputs(m, x, u, p, head, in);
+        mode_inputs(m, x, u, p, in);
         k_pend(in, out);
         for (i = 0; i < 21; ++i) {
             tri[i] += out[i];
@@ -1145,7 +1096,7 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
 /* Solve S a = r for the 6x6 symmetric positive definite S (lower triangle read). */
 static int cholesky6(const double *S, const double *r, double *a)
 {
-    double L[36], y[6];
+    double L[36], y[6], inv[6];  /* inv: reciprocals of the diagonal, the only divisions */
     int i, j, k;
     for (i = 0; i < 6; ++i) {
         for (j = 0; j <= i; ++j) {
@@ -1158,8 +1109,9 @@ static int cholesky6(const double *S, const double *r, double *a)
                     return -1;
                 }
                 L[6 * i + i] = sqrt(acc);
+                inv[i] = 1.0 / L[6 * i + i];
             } else {
-                L[6 * i + j] = acc / L[6 * j + j];
+                L[6 * i + j] = acc * inv[j];
             }
         }
     }
@@ -1168,14 +1120,14 @@ static int cholesky6(const double *S, const double *r, double *a)
         for (k = 0; k < i; ++k) {
             acc -= L[6 * i + k] * y[k];
         }
-        y[i] = acc / L[6 * i + i];
+        y[i] = acc * inv[i];
     }
     for (i = 5; i >= 0; --i) {
         double acc = y[i];
         for (k = i + 1; k < 6; ++k) {
             acc -= L[6 * k + i] * a[k];
         }
-        a[i] = acc / L[6 * i + i];
+        a[i] = acc * inv[i];
     }
     return 0;
 }
@@ -1183,13 +1135,14 @@ static int cholesky6(const double *S, const double *r, double *a)
 /*
  * Generalized accelerations without forming the blocks: every pendulum is eliminated in closed
  * form (k_pend_red: a rank-one update of the hub system), the 6x6 hub system solved by
- * Cholesky, then the angle accelerations follow (k_pend_acc). O(NM). generator/assemble.py.
+ * Cholesky, then the angle accelerations follow from k_pend_red's K and k0. O(NM).
+ * generator/assemble.py runs the same steps for the CasADi backend.
  */
 static int speeds_dot(const double *x, const double *u, const double *p, double *kin,
                       double *udot)
 {
-    double hub[19], head[9], in[27], out[43], tri[21], S[36], r[6];
-    double keep[NM1][20];  /* per mode: K (2x6), k0 (2), then the hub accelerations */
+    double hub[19], head[9], in[27], tri[21] = {0.0}, S[36], r[6], chk[2];
+    double keep[NM1][14];  /* per mode: K (2x6) and k0 (2) for the back substitution */
     int i, k, m;
     hub_terms(x, u, hub, head);
     for (i = 0; i < 7; ++i) {
@@ -1198,43 +1151,25 @@ static int speeds_dot(const double *x, const double *u, const double *p, double 
     for (i = 0; i < 6; ++i) {
         r[i] = u[i];  /* external force at the F_S origin and torque about it */
     }
-    dry_inputs(p, head, in);
-    k_rigid(in, out);
-    for (i = 0; i < 21; ++i) {
-        tri[i] = out[i];
+    for (i = 0; i < 9; ++i) {
+        in[i] = head[i];
     }
-    for (i = 0; i < 6; ++i) {
-        r[i] += out[21 + i];
-    }
+    dry_inputs(p, in);
+    k_rigid(in, tri, r);
     for (k = 0; k < NT; ++k) {
-        tank_inputs(TANKS + k, p, head, in);
-        k_rigid(in, out);
-        for (i = 0; i < 21; ++i) {
-            tri[i] += out[i];
-        }
-        for (i = 0; i < 6; ++i) {
-            r[i] += out[21 + i];
-        }
+        tank_inputs(TANKS + k, p, in);
+        k_rigid(in, tri, r);
     }
     for (m = 0; m < NM; ++m) {
-        mode_inputs(m, x, u, p, head, in);
-        k_pend_red(in, out);
+        mode_inputs(m, x, u, p, in);
+        k_pend_red(in, tri, r, keep[m], chk);
         /* the test of the block solve on D = m G: det D / D_22^2 = cos^2(theta_z) stops within
            ~1e-6 rad of the joint singularity, and a zero mass fails it too */
         {
             const double mm = in[9] * in[9];
-            if (!(mm * out[41] > 1e-12 * mm * out[42] * out[42])) {
+            if (!(mm * chk[0] > 1e-12 * mm * chk[1] * chk[1])) {
                 return -1;
             }
-        }
-        for (i = 0; i < 21; ++i) {
-            tri[i] += out[i];
-        }
-        for (i = 0; i < 6; ++i) {
-            r[i] += out[21 + i];
-        }
-        for (i = 0; i < 14; ++i) {
-            keep[m][i] = out[27 + i];
         }
     }
     for (i = 0; i < 21; ++i) {
@@ -1244,10 +1179,13 @@ static int speeds_dot(const double *x, const double *u, const double *p, double 
         return -1;
     }
     for (m = 0; m < NM; ++m) {
-        for (i = 0; i < 6; ++i) {
-            keep[m][14 + i] = udot[i];
+        for (i = 0; i < 2; ++i) {  /* (ddth_y, ddth_z) = k0 - K (dv, dw) */
+            double acc = keep[m][12 + i];
+            for (k = 0; k < 6; ++k) {
+                acc -= keep[m][6 * i + k] * udot[k];
+            }
+            udot[6 + 2 * m + i] = acc;
         }
-        k_pend_acc(keep[m], udot + 6 + 2 * m);
     }
     return 0;
 }
@@ -1273,26 +1211,23 @@ int three_tank_xdot(const double *x, const double *u, const double *p, double *x
 int three_tank_outputs(const double *x, const double *u, const double *p, double *y)
 {
     double kin[7], udot[THREE_TANK_N_SPEEDS];
-    double hub[19], head[9], in[41], out[27], sums[11];
+    double hub[19], head[9], in[41], sums[11] = {0.0};
     const int status = speeds_dot(x, u, p, kin, udot);
     int i, k, m;
     hub_terms(x, u, hub, head);
-    dry_inputs(p, head, in);
+    for (i = 0; i < 9; ++i) {
+        in[i] = head[i];
+    }
+    dry_inputs(p, in);
     k_rigid_out(in, sums);
     for (k = 0; k < NT; ++k) {
-        tank_inputs(TANKS + k, p, head, in);
-        k_rigid_out(in, out);
-        for (i = 0; i < 11; ++i) {
-            sums[i] += out[i];
-        }
+        tank_inputs(TANKS + k, p, in);
+        k_rigid_out(in, sums);
     }
     for (m = 0; m < NM; ++m) {
         double *bob = y + 18 + NT + 8 * m;  /* angles, r_bob_S, v_bob_S */
-        mode_inputs(m, x, u, p, head, in);
-        k_pend_out(in, out);
-        for (i = 0; i < 11; ++i) {
-            sums[i] += out[i];
-        }
+        mode_inputs(m, x, u, p, in);
+        k_pend_out(in, sums);
         bob[0] = x[13 + 2 * m];
         bob[1] = x[14 + 2 * m];
         for (i = 0; i < 3; ++i) {
