@@ -78,7 +78,7 @@ def test_shipped_scenario_loads_and_matches_model(name, model_of):
     assert sc.vehicle.is_file() and sc.vehicle.parent == VEHICLES
     assert sc.duration > 0 and sc.step > 0
     outputs = [p for p in (sc.csv, sc.npz) if p is not None]
-    assert outputs and all(p.parent == ROOT / "results" for p in outputs)
+    assert outputs and all(p.is_relative_to(ROOT / "results") for p in outputs)
     model = model_of(model_name(sc), "casadi")
     check_against_model(sc, model)  # raises on tags/names the model does not have
     for t in (sc.t0, sc.t0 + 0.5 * sc.duration):
