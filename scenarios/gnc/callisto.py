@@ -59,9 +59,10 @@ class Aero:
 
     F_x = -1/2 rho |V| u CdA,  F_y,z = -1/2 rho |V| (v, w) CnA  (the normal force grows with
     sin(alpha); no compressibility), applied at x_cp on the axis. CdA, CnA and x_cp blend with
-    w = (1 + u/|V|)/2 between the nose-first value (w = 1: ascent, fins stowed, x_cp ahead of the
-    CoM: statically unstable) and the engine-first value (w = 0: descent with the fins deployed
-    at the top, x_cp far above the CoM: weathercock-stable with the base windward). The air
+    w = (1 + u/|V|)/2 between the nose-first value (w = 1: ascent, fins stowed, x_cp near the
+    CoM: about neutral, slightly unstable once the LOX has drained) and the engine-first value
+    (w = 0: descent with the fins deployed, x_cp well above the CoM: weathercock-stable with
+    the base windward). The air
     velocity at the CoP includes omega x r_cp (aerodynamic pitch damping). No wind.
     """
 
@@ -208,11 +209,12 @@ def design(options: dict) -> Design:
     mci = MCI(spec, model, np.array(nominal_parameters(spec)))
     m_full = mci.initial_masses()
     main = [n for n, t in enumerate(spec.tanks) if t.name in ("LOX", "LH2")]
-    # weights (Bryson): attitude 1 deg / 2 deg/s per 2 kN lateral thrust, RCS 1 deg / 1 deg/s
-    # per 1.5 kN m, translation 5 m / 2 m/s per 3 kN. They place the rigid attitude poles near
-    # 1.5-2.5 rad/s and the translation poles near 0.3-0.6 rad/s, below the ~6 rad/s slosh.
-    w = {"att_deg": 1.0, "rate_deg_s": 2.0, "f_lat": 2000.0, "rcs_deg": 1.0,
-         "rcs_rate_deg_s": 1.0, "rcs_torque": 1500.0, "pos": 5.0, "vel": 2.0, "f_tr": 3000.0,
+    # weights (Bryson): TVC attitude 5 deg / 10 deg/s per 2 kN of lateral thrust, RCS 1 deg /
+    # 1 deg/s per 1.5 kN m, translation 30 m / 5 m/s per 3 kN, hover 10 m / 2 m/s. They place
+    # the rigid TVC attitude poles at -1.4 +- 1.0j rad/s, well below the 3.7-7.9 rad/s slosh
+    # (faster designs pump the light LH2 mode beyond the 15 deg bound: docs).
+    w = {"att_deg": 5.0, "rate_deg_s": 10.0, "f_lat": 2000.0, "rcs_deg": 1.0,
+         "rcs_rate_deg_s": 1.0, "rcs_torque": 1500.0, "pos": 30.0, "vel": 5.0, "f_tr": 3000.0,
          "pos_h": 10.0, "vel_h": 2.0}
     w.update({k: float(v) for k, v in (options.get("lqr") or {}).items()})
     rows = []
@@ -315,14 +317,14 @@ class Controller:
         rcs = next(p for p in spec.propulsion if p.kind == "thrusters")
         self.eng, self.rcs = eng, rcs
         self.mdot_max = eng.thrust / (eng.isp * G0)
-        self.t_meco = float(o.get("t_meco", 62.0))
-        self.t_boostback = float(o.get("t_boostback", 80.0))
-        self.ascent_tilt = math.radians(float(o.get("ascent_tilt_deg", 4.0)))
+        self.t_meco = float(o.get("t_meco", 75.0))
+        self.t_boostback = float(o.get("t_boostback", 94.0))
+        self.ascent_tilt = math.radians(float(o.get("ascent_tilt_deg", 3.0)))
         self.bb_pitch = math.radians(float(o.get("boostback_pitch_deg", -60.0)))
-        self.bb_throttle = float(o.get("boostback_throttle", 0.6))
+        self.bb_throttle = float(o.get("boostback_throttle", 0.8))
         self.z_target = float(o.get("boostback_target_m", 0.0))
         self.h_f, self.v_f = float(o.get("h_terminal", 5.0)), float(o.get("v_terminal", 1.0))
-        self.landing_margin = float(o.get("landing_throttle", 0.75))
+        self.landing_margin = float(o.get("landing_throttle", 0.8))
         self.slew = math.radians(float(o.get("slew_deg_s", 6.0)))
         self.slew_bb = math.radians(float(o.get("boostback_slew_deg_s", 10.0)))
         self.slew_pw = math.radians(float(o.get("powered_slew_deg_s", 5.0)))
@@ -332,7 +334,7 @@ class Controller:
         # fin torque authority per dynamic pressure [m^3]: 0.6 m^2 of normal-force area at
         # full deflection x 3 m arm to the CoM
         self.fin_volume = float(o.get("fin_volume", 1.8))
-        self.q_hold = float(o.get("q_prograde", 300.0))  # Pa
+        self.q_hold = float(o.get("q_prograde", 3000.0))  # Pa
         self.tvc_rate = math.radians(float(o.get("tvc_rate_deg_s", 20.0)))
         self.throttle_rate = float(o.get("throttle_rate", 0.5))  # per s
         self.rcs_quantum = float(o.get("rcs_quantum", 0.1))  # minimum on-time / GNC period
@@ -344,7 +346,7 @@ class Controller:
         self.throttle = 0.0
         self.tvc = np.zeros(2)
         self.t_ign = self.tgo0 = self.t_term = self.h_term = 0.0
-        self.tgo_switch = float(o.get("tgo_terminal", 3.0))
+        self.tgo_switch = float(o.get("tgo_terminal", 6.0))
         self.log: list[tuple] = []
 
     # --- actuator models -------------------------------------------------------------------
