@@ -371,8 +371,12 @@ def _import_hook(file: str, fn: str) -> Callable[[Any], dict]:
         if spec is None or spec.loader is None:
             raise ImportError(f"cannot import {file}")
         module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        sys.modules[name] = module
+        sys.modules[name] = module  # before running it: dataclasses look their module up
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[name]
+            raise
     func = getattr(module, fn, None)
     if not callable(func):
         raise AttributeError(f"no function {fn!r} in {file}")

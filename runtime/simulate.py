@@ -265,6 +265,8 @@ class Simulation:
             "flameout": dict(self.prop.flameout),
             "propellant_used": (self.mci.initial_masses() - masses).tolist(),
         }
+        if hasattr(self.controller, "report"):  # the GNC's own figures (e.g. a landing site)
+            res.info["gnc"] = self.controller.report()
         return res
 
     def _outputs(self, t, x, masses):

@@ -133,3 +133,17 @@ def test_full_descent_from_15_km() -> None:
     summary = summarize(pair)
     _check_landing(summary)
     _check_slosh_shows(pair, summary)
+
+
+def test_campaign_hook_reads_the_site_from_the_results(terminal) -> None:
+    """The campaign metrics hook sees only Results: the GNC's report carries the site."""
+    from gnc.alina import touchdown_metrics
+
+    pair, summary = terminal
+    sim, res = pair["slosh"]
+    assert np.allclose(res.info["gnc"]["site_N"], sim.controller.plan.site)
+    m = touchdown_metrics(res)
+    td = summary["slosh"]["touchdown"]
+    assert m["landed"]
+    assert m["touchdown_error_m"] == pytest.approx(td["position_error_m"], abs=1e-9)
+    assert m["touchdown_vertical_speed_m_s"] == pytest.approx(td["vertical_speed_m_s"])

@@ -358,6 +358,15 @@ class DescentGNC:
                          float(self.tvc[0]), float(self.tvc[1])))
         return cmd
 
+    def report(self) -> dict:
+        """Figures for the results (`Results.info["gnc"]`): the landing site and the
+        position error against the plan."""
+        if self.plan is None:
+            return {}
+        err = [row[1] for row in self.log]
+        return {"site_N": self.plan.site.tolist(), "plan_end_s": float(self.plan.t[-1]) +
+                self.t0, "max_position_error_m": float(max(err, default=0.0))}
+
     def _rcs_roll(self, torque_x: float, com: np.ndarray) -> list[float]:
         """On-time fractions of the thrusters whose torque about x_S has the demanded sign,
         sized by their combined roll torque; below the minimum on-time nothing fires."""
@@ -378,3 +387,23 @@ class DescentGNC:
 def controller(model, spec, options: dict) -> DescentGNC:
     """Scenario `gnc.python` entry: the GNC of the ALINA-like descent."""
     return DescentGNC(model, spec, options)
+
+
+def touchdown_metrics(results) -> dict:
+    """Campaign metrics hook (docs/campaigns.md): touchdown figures of a descent run."""
+    x = results.x[-1]
+    r = x[0:3]
+    up = r / np.linalg.norm(r)
+    C = _C_NS(x[3:7])
+    v = C @ x[7:10]
+    gnc = results.info.get("gnc", {})
+    site = np.asarray(gnc.get("site_N", r), dtype=float)
+    cos = float(up @ site) / float(np.linalg.norm(site))
+    return {
+        "touchdown_error_m": R_MOON * math.acos(min(1.0, cos)),
+        "touchdown_vertical_speed_m_s": float(v @ up),
+        "touchdown_horizontal_speed_m_s": float(np.linalg.norm(v - (v @ up) * up)),
+        "touchdown_tilt_deg": math.degrees(math.acos(min(1.0, float(C[:, 0] @ up)))),
+        "max_plan_error_m": float(gnc.get("max_position_error_m", float("nan"))),
+        "landed": bool(float(np.linalg.norm(r)) <= R_MOON + 1e-6),
+    }
