@@ -147,3 +147,13 @@ def test_campaign_hook_reads_the_site_from_the_results(terminal) -> None:
     assert m["landed"]
     assert m["touchdown_error_m"] == pytest.approx(td["position_error_m"], abs=1e-9)
     assert m["touchdown_vertical_speed_m_s"] == pytest.approx(td["vertical_speed_m_s"])
+
+
+def test_landing_campaign_file_loads() -> None:
+    from runtime.campaign import load_campaign
+
+    plan = load_campaign(ROOT / "scenarios" / "campaign_alina_terminal.yaml")
+    assert plan.runs == 50 and len(plan.dispersions) == 14
+    nominal = dict(zip(plan.columns, plan.nominal, strict=True))
+    assert nominal["vehicle.dry.mass"] == load_vehicle(VEHICLE).dry.mass
+    assert nominal["scenario.initial.liquid_mass.BOT1"] == 79.25  # from alina_terminal.yaml
