@@ -445,7 +445,8 @@ class Controller:
             thrust_dir = f_N / max(float(np.linalg.norm(f_N)), 1e-9)
             target = float(np.clip(pitch_of(thrust_dir), -self.tilt_max, self.tilt_max))
 
-        # reference attitude: slew at a limited rate in coast, direct when powered
+        # reference attitude: slew-rate limited per phase; falling engine first, directly
+        # along -v (fins; the aerodynamics turn the vehicle there anyway)
         powered = throttle > 0.0
         if ph == "descent" and v[0] < 0.0:
             rate_ref = (target - self.theta_ref) / self.dt  # fins: follow -v directly
