@@ -114,12 +114,16 @@ def run_variant(rigid: bool, progress=None, **overrides):
 
 
 def run(out_dir: Path, progress=None) -> dict:
-    """Slosh and rigid runs, both Results as NPZ in out_dir, the figures, the summary."""
+    """Slosh and rigid runs, both Results as NPZ in out_dir, the figures, the summary.
+    progress(kind, frac), kind "slosh" or "rigid" (as runtime.casestudy.run_pair)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    say = progress or (lambda frac: None)
-    slosh, _ = run_variant(False, lambda f: say(0.5 * f))
-    rigid, _ = run_variant(True, lambda f: say(0.5 + 0.5 * f))
+
+    def say(kind: str):
+        return (lambda f: progress(kind, f)) if progress is not None else None
+
+    slosh, _ = run_variant(False, say("slosh"))
+    rigid, _ = run_variant(True, say("rigid"))
     slosh.write_npz(out_dir / "callisto_slosh.npz")
     rigid.write_npz(out_dir / "callisto_rigid.npz")
     paths = figures(slosh, rigid, out_dir)

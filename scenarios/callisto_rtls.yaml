@@ -11,7 +11,7 @@ backend: c
 integrator: rk4
 step: 0.02            # s: slosh ~1 Hz, attitude loop ~2 rad/s, GNC period 2 steps
 sample_every: 5       # record every 0.1 s
-duration: 250.0       # s: upper bound; the touchdown stop condition ends the run (~150 s)
+duration: 200.0       # s: upper bound; the touchdown stop condition ends the run (~172 s)
 
 # Hinge damping law tau = -C_theta dtheta, C_theta = 2 gamma m l^2 sqrt(a_x/l): the smooth-wall
 # cryogenic value (gamma ~ 3e-4, slosh-physics.md §7.2) would leave the LH2 mode practically
