@@ -38,6 +38,7 @@ import yaml
 
 from generator.schema import InputError, Map, number, read_document, show
 from generator.spec import VehicleSpec
+from runtime.frames import C_NS
 
 DISTRIBUTIONS = ("normal", "uniform", "truncated_normal")
 APPLY = ("value", "add", "scale")
@@ -546,22 +547,13 @@ def _hook_values(extra: Any, generic: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _C_NS(q: np.ndarray) -> np.ndarray:
-    q0, q1, q2, q3 = q / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
-        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)],
-        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)],
-    ])
-
-
 def generic_metrics(res, tank_names: Iterable[str]) -> dict[str, Any]:
     """Figures every campaign gets: final state in N, monitor flags, propellant, stop reason."""
     x, y = res.x[-1], res.y[-1]
     si = {n: i for i, n in enumerate(res.state_names)}
     r = x[[si["r_SN_N_x"], si["r_SN_N_y"], si["r_SN_N_z"]]]
     q = x[[si[f"q_SN_{i}"] for i in range(4)]]
-    v_N = _C_NS(q) @ x[[si["v_SN_S_x"], si["v_SN_S_y"], si["v_SN_S_z"]]]
+    v_N = C_NS(q) @ x[[si["v_SN_S_x"], si["v_SN_S_y"], si["v_SN_S_z"]]]
     w = x[[si["omega_SN_S_x"], si["omega_SN_S_y"], si["omega_SN_S_z"]]]
     info = res.info
     out: dict[str, Any] = {

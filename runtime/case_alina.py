@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from runtime.casestudy import ROOT, run_pair, write_json
+from runtime.frames import C_NS
 
 SCENARIO = ROOT / "scenarios" / "alina_descent.yaml"
 BOTTOM = ("BOT1", "BOT2", "BFT1", "BFT2")  # the tanks of the paper's Figure 20
@@ -55,11 +56,7 @@ def touchdown(sim, res) -> dict:
     x = res.x[-1]
     r = x[0:3]
     up = r / np.linalg.norm(r)
-    q0, q1, q2, q3 = x[3:7] / np.linalg.norm(x[3:7])
-    C = np.array([
-        [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
-        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
-        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]])
+    C = C_NS(x[3:7])
     v = C @ x[7:10]
     site = sim.controller.plan.site
     site_up = site / np.linalg.norm(site)

@@ -73,6 +73,8 @@ from pathlib import Path
 
 import numpy as np
 
+from runtime.frames import C_NS
+
 FORMAT = "slosh-linear-model"
 FORMAT_VERSION = 1
 GROUPS_OUT = ("states", "outputs")
@@ -341,7 +343,7 @@ def trim(model, x=None, u=None, p=None, *, thrust: float | None = None, force=No
         x[10:13] = 0.0
     if hover:
         y = model.outputs_at(x, u, p)
-        u[6:9] = -_C_NS(x[3:7]) @ u[0:3] / y[model.index("y", "m_total")]
+        u[6:9] = -C_NS(x[3:7]) @ u[0:3] / y[model.index("y", "m_total")]
 
     if theta0 is not None:
         x[angles] = np.asarray(theta0, dtype=float)
@@ -392,14 +394,6 @@ def trim(model, x=None, u=None, p=None, *, thrust: float | None = None, force=No
                       omega_dot=xd[10:13].copy(), v_dot=xd[7:10].copy(), f_S=f_S,
                       a_axial=a_ax, T_S=u[3:6].copy(), residual=resid, iterations=count[0],
                       balance_torque=balance_torque, hover=hover)
-
-
-def _C_NS(q) -> np.ndarray:
-    q0, q1, q2, q3 = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
-        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
-        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]])
 
 
 def _initial_angles(model, kit, x, u, p) -> np.ndarray:

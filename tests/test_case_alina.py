@@ -16,13 +16,14 @@ import pytest
 from generator.vehicle import load_vehicle
 from runtime.case_alina import position_error, summarize
 from runtime.casestudy import ROOT, rigid_model, rigid_variant_path, run_pair
+from runtime.frames import C_NS
 from runtime.simulate import Simulation
 
 TERMINAL = ROOT / "scenarios" / "alina_terminal.yaml"
 DESCENT = ROOT / "scenarios" / "alina_descent.yaml"
 VEHICLE = ROOT / "vehicles" / "alina_like.yaml"
 sys.path.insert(0, str(ROOT / "scenarios"))
-from gnc.alina import _C_NS, R_MOON, plan_descent  # noqa: E402
+from gnc.alina import R_MOON, plan_descent  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +111,7 @@ def test_plan_lands_on_its_site() -> None:
     loads = sim.mci.initial_masses()
     m0 = float(sum(loads[k] for k in sim.mci.tables))  # draining propellant [kg]
     mass = float(sim._outputs(0.0, x0, loads)[sim.model.index("y", "m_total")])
-    C = _C_NS(x0[3:7])
+    C = C_NS(x0[3:7])
     keys = ("throttle", "gate_altitude", "gate_speed", "approach_time", "blend_time", "v_touch")
     engine = sim.spec.propulsion[0]
     plan = plan_descent(x0[0:3], C @ x0[7:10], mass, engine.thrust, engine.isp,

@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
+from runtime.frames import C_NS
+
 MU_MOON = 4.9048695e12  # m^3/s^2, lunar gravitational parameter
 R_MOON = 1737.4e3  # m, mean lunar radius (the landing site is on this sphere)
 G0 = 9.80665  # m/s^2, standard gravity (Isp)
@@ -229,14 +231,6 @@ def design_gains(vehicle_file: Path, omega_att: float, omega_pos: float,
 # ------------------------------------------------------------------------------------------
 # the controller
 # ------------------------------------------------------------------------------------------
-def _C_NS(q: np.ndarray) -> np.ndarray:
-    q0, q1, q2, q3 = q / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
-        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
-        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]])
-
-
 class DescentGNC:
     """Guidance (plan), navigation (true state, optional noise) and control, at the scenario's
     GNC rate. The LQR is designed on the rigid variant of the vehicle file (`spec.source`).
@@ -275,7 +269,7 @@ class DescentGNC:
             m, self.t0 = float(given["mass"]), float(given["time"])
         else:
             x = view.x
-            r, v = x[0:3], _C_NS(x[3:7]) @ x[7:10]
+            r, v = x[0:3], C_NS(x[3:7]) @ x[7:10]
             m, self.t0 = float(view.y[self._iy["m_total"]]), view.t
         return plan_descent(r, v, m, self.engine.thrust,
                             self.engine.isp, throttle=float(o.get("throttle", 0.92)),
@@ -314,7 +308,7 @@ class DescentGNC:
             self.plan = self._make_plan(view)
         x, o = view.x, self.opt
         r, q = x[0:3], x[3:7]
-        C = _C_NS(q)
+        C = C_NS(q)
         v = C @ x[7:10]
         w = x[10:13].copy()
         sig_a = math.radians(float(o.get("attitude_noise_deg", 0.0)))
@@ -394,7 +388,7 @@ def touchdown_metrics(results) -> dict:
     x = results.x[-1]
     r = x[0:3]
     up = r / np.linalg.norm(r)
-    C = _C_NS(x[3:7])
+    C = C_NS(x[3:7])
     v = C @ x[7:10]
     gnc = results.info.get("gnc", {})
     site = np.asarray(gnc.get("site_N", r), dtype=float)

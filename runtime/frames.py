@@ -1,0 +1,15 @@
+"""Attitude helpers shared by the runtime and the scenario layer (docs/conventions.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def C_NS(q) -> np.ndarray:
+    """Direction cosine matrix of the scalar-first quaternion q_SN: maps F_S components to N
+    components (v_N = C_NS v_S). q need not be normalised."""
+    q0, q1, q2, q3 = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
+        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]])
