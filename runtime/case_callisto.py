@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from runtime.casestudy import ROOT, rigid_variant
+from runtime.frames import C_NS
 
 SCENARIO = ROOT / "scenarios" / "callisto_rtls.yaml"
 VEHICLE = ROOT / "vehicles" / "callisto_like.yaml"
@@ -136,22 +137,11 @@ def run(out_dir: Path, progress=None) -> dict:
 # ------------------------------------------------------------------------------------------
 # measurements
 # ------------------------------------------------------------------------------------------
-def _C_NS(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (samples x 3 x 3) from quaternions (samples x 4)."""
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    q0, q1, q2, q3 = q.T
-    return np.stack([
-        np.stack([1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)], 1),
-        np.stack([2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)], 1),
-        np.stack([2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)], 1),
-    ], 1)
-
-
 def trajectory(res) -> dict[str, np.ndarray]:
     """Time, position and velocity in N, pitch of the thrust axis [deg], throttle, a_x."""
     ch = res.channels()
     q = np.stack([ch[f"q_SN_{i}"] for i in range(4)], 1)
-    C = _C_NS(q)
+    C = C_NS(q)
     v_S = np.stack([ch[f"v_SN_S_{c}"] for c in "xyz"], 1)
     r = np.stack([ch[f"r_SN_N_{c}"] for c in "xyz"], 1)
     v = np.einsum("kij,kj->ki", C, v_S)

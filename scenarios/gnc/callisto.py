@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from runtime.frames import C_NS
+
 ROOT = Path(__file__).resolve().parents[2]
 G0 = 9.80665  # m/s^2
 MU_EARTH = 3.986004418e14  # m^3/s^2
@@ -120,16 +122,8 @@ def touchdown(t: float, x: np.ndarray, y: np.ndarray, model) -> bool:
 # ------------------------------------------------------------------------------------------
 # attitude helpers (conventions.md: q_SN scalar first, C_NS maps F_S to N components)
 # ------------------------------------------------------------------------------------------
-def _C_NS(q) -> np.ndarray:
-    q0, q1, q2, q3 = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
-        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
-        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]])
-
-
 def _v_N(x) -> np.ndarray:
-    return _C_NS(x[3:7]) @ np.asarray(x[7:10])
+    return C_NS(x[3:7]) @ np.asarray(x[7:10])
 
 
 def _qmul(a, b) -> np.ndarray:
@@ -393,7 +387,7 @@ class Controller:
     def __call__(self, t: float, view) -> dict:
         x = view.x
         r, q, w = x[0:3], x[3:7], x[10:13]
-        C = _C_NS(q)
+        C = C_NS(q)
         v = C @ x[7:10]
         m = view.output("m_total")
         x_com = view.output("com_S_x")
