@@ -89,11 +89,12 @@ def _mode_inputs(pl: dict, j: int, md: dict, x, u, p, head: list, call: Call) ->
     m, l_, h, dl, ddl, dh, ddh = (p[md["p"] + k] for k in range(7))
     kin_T = call("pend_kin", [x[13 + 2 * j], x[14 + 2 * j], x[13 + n2 + 2 * j],
                               x[14 + n2 + 2 * j], l_, h, dl, ddl, dh, ddh])
-    vecs = [[kin_T[3 * k + i] for i in range(3)] for k in range(5)]  # r, e1, e2, rd, ra
+    vecs = [[kin_T[3 * k + i] for i in range(3)] for k in range(6)]  # r, e1, e2, rd, ra, n
     if not tk["aligned"]:
         vecs = [_rot(tk["C"], vec) for vec in vecs]
     r = [tk["r"][k] + vecs[0][k] for k in range(3)]
-    inp = head + [m, u[9 + 2 * j], u[10 + 2 * j]] + r + vecs[1] + vecs[2] + vecs[3] + vecs[4]
+    inp = head + [m, u[9 + 2 * j], u[10 + 2 * j]] + r + vecs[1] + vecs[2] + vecs[3] + vecs[4] \
+        + vecs[5] + [kin_T[18], kin_T[19]]
     return inp, r, vecs[3]
 
 

@@ -34,10 +34,12 @@ from generator.lower import Kernel
 # Input names of every kernel, in order (the C template and assemble.py fill them by position).
 PEND_KIN_IN = ("th_y", "th_z", "dth_y", "dth_z", "l", "h", "dl", "ddl", "dh", "ddh")
 # outputs: r, e1, e2, rd, ra (3 each, tank axes): bob relative to the tank origin, partial
-# velocities wrt the two angle rates, velocity and acceleration relative to the tank
+# velocities wrt the two angle rates, velocity and acceleration relative to the tank; then the
+# rod direction n = x_B (3) and the Gram diagonal g11 = |e1|^2, g22 = |e2|^2 (e1 . e2 = 0)
 HUB_ACC = ("vx", "vy", "vz", "wx", "wy", "wz", "gx", "gy", "gz")
 PEND_IN = (*HUB_ACC, "m", "tau_y", "tau_z", "rx", "ry", "rz", "e1x", "e1y", "e1z",
-           "e2x", "e2y", "e2z", "rdx", "rdy", "rdz", "rax", "ray", "raz")
+           "e2x", "e2y", "e2z", "rdx", "rdy", "rdz", "rax", "ray", "raz", "nx", "ny", "nz",
+           "g11", "g22")
 # outputs: hub block lower triangle (21, row-major, i >= j), coupling 6x2 (12, row-major),
 # pendulum 2x2 (4), hub forcing (6), pendulum forcing (2)
 RIGID_IN = (*HUB_ACC, "m", "cx", "cy", "cz", "cdx", "cdy", "cdz", "cax", "cay", "caz",
@@ -116,7 +118,15 @@ def _pendulum_kinematics() -> Kernel:
     def comps(vec: me.Vector) -> list[sp.Expr]:
         return [sp.sympify(c).xreplace(plain) for c in vec.to_matrix(T)]
 
-    return _kernel("pk", s, comps(r) + comps(e1) + comps(e2) + comps(rd) + comps(rdd))
+    # The joint's partial velocities are orthogonal, with |e1| = l cos(theta_z), |e2| = l and
+    # e1 x e2 = l^2 cos(theta_z) x_B: proved here once, used by the closed-form elimination.
+    g11, g22 = (lf * sp.cos(th_z))**2, lf**2
+    for claim in (e1 & e2, (e1 & e1) - g11, (e2 & e2) - g22,
+                  *((e1 ^ e2) - lf**2 * sp.cos(th_z) * x_B).to_matrix(T)):
+        if sp.trigsimp(sp.expand(claim)) != 0:
+            raise AssertionError(f"pendulum kinematics: {claim} != 0")
+    extra = comps(x_B) + [sp.sympify(g).xreplace(plain) for g in (g11, g22)]
+    return _kernel("pk", s, comps(r) + comps(e1) + comps(e2) + comps(rd) + comps(rdd) + extra)
 
 
 def _pendulum() -> tuple[Kernel, Kernel]:
@@ -143,34 +153,32 @@ def _pendulum_reduced() -> Kernel:
     With J = [I, -[r x]] (bob velocity = J (v, omega) + E (dth_y, dth_z)), E = [e1 e2] and
     G = E^T E, the pendulum's rows are B = m J^T E, D = m G, f_p = E^T F + tau, and its hub
     terms m J^T J, J^T F (F: gravity minus the known inertia force). Eliminating its two
-    accelerations leaves m J^T (I - E G^-1 E^T) J = m a a^T with a = J^T n, n = e1 x e2 / |e1 x e2|
-    (I - E G^-1 E^T projects on the rod direction; |e1 x e2|^2 = det G), and the right-hand side
-    J^T (n n^T F - E G^-1 tau). Back substitution: G^-1 (E^T (F/m - J (dv, dw)) + tau/m),
-    split into k0 - K (dv, dw) so that after the hub solve each pendulum costs 24 flops
-    (generator/assemble.py and the C template run that loop).
-    A rank-one update instead of a 6x2 Schur product: the cheapest exact form."""
+    accelerations leaves m J^T (I - E G^-1 E^T) J = m a a^T with a = J^T n = (n, r x n), n the
+    unit rod direction (I - E G^-1 E^T projects on it, as e1, e2 are orthogonal to the rod),
+    and the right-hand side J^T (n n^T F - E G^-1 tau). G = diag(g11, g22) (e1 . e2 = 0, proved
+    in _pendulum_kinematics). Back substitution: G^-1 (E^T (F/m - J (dv, dw)) + tau/m), split
+    into k0 - K (dv, dw) so that after the hub solve each pendulum costs 24 flops
+    (generator/assemble.py and the C template run that loop). A rank-one update instead of a
+    6x2 Schur product: the cheapest exact form."""
     s = _syms(PEND_IN)
     v, w, g = sp.Matrix(s[0:3]), sp.Matrix(s[3:6]), sp.Matrix(s[6:9])
     m, tau = s[9], sp.Matrix(s[10:12])
     r, e1, e2 = sp.Matrix(s[12:15]), sp.Matrix(s[15:18]), sp.Matrix(s[18:21])
-    rd, ra = sp.Matrix(s[21:24]), sp.Matrix(s[24:27])
+    rd, ra, n = sp.Matrix(s[21:24]), sp.Matrix(s[24:27]), sp.Matrix(s[27:30])
+    g11, g22 = s[30], s[31]
     F = _point_force(v, w, g, m, r, rd, ra)
-    g11, g12, g22 = e1.dot(e1), e1.dot(e2), e2.dot(e2)
-    det = g11 * g22 - g12**2
+    det = g11 * g22
     idet = 1 / det
-    Ginv = sp.Matrix([[g22, -g12], [-g12, g11]]) * idet
-    E = sp.Matrix.hstack(e1, e2)
-    c = e1.cross(e2)
-    a = sp.Matrix([*c, *r.cross(c)])
-    sm = m * idet
-    tri = [sm * a[i] * a[j] for i, j in TRI]
-    Gt = Ginv * tau
-    q = c * (c.dot(F) * idet) - E * Gt
+    ig = [g22 * idet, g11 * idet]  # G^-1 = diag(1/g11, 1/g22) with one division
+    a = sp.Matrix([*n, *r.cross(n)])
+    ma = m * a
+    tri = [ma[i] * a[j] for i, j in TRI]
+    Gt = [ig[0] * tau[0], ig[1] * tau[1]]
+    q = n * n.dot(F) - (e1 * Gt[0] + e2 * Gt[1])
     rhs = [*q, *r.cross(q)]
-    EJ = sp.Matrix([[*e1, *r.cross(e1)], [*e2, *r.cross(e2)]])  # E^T J
-    K = Ginv * EJ
-    k0 = Ginv * (E.T * F) / m + Gt / m
-    return _kernel("pr", s, tri + rhs + list(K) + list(k0) + [det, g22])
+    K = [ig[0] * c for c in (*e1, *r.cross(e1))] + [ig[1] * c for c in (*e2, *r.cross(e2))]
+    k0 = [(ig[0] * e1.dot(F) + Gt[0]) / m, (ig[1] * e2.dot(F) + Gt[1]) / m]
+    return _kernel("pr", s, tri + rhs + K + k0 + [det, g22])
 
 
 def _rigid() -> tuple[Kernel, Kernel]:

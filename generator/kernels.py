@@ -9,6 +9,7 @@ A cache written by the same generator holds exactly what a fresh derivation prin
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -20,6 +21,21 @@ import casadi as ca
 
 # Lower triangle of the 6x6 hub block, row-major (i >= j): the order of every "tri" result.
 TRI: list[tuple[int, int]] = [(i, j) for i in range(6) for j in range(i + 1)]
+
+_ROOT = Path(__file__).resolve().parent.parent
+
+
+def _sources_digest() -> str:
+    h = hashlib.sha256()
+    for f in sorted((_ROOT / "generator").glob("*.py")) + sorted(
+            (_ROOT / "templates" / "c").glob("*.j2")):
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+# The generator as this process loaded it (bodies.py imports this module first). A process
+# whose sources changed on disk since must not fill the cache under the new sources' key.
+_DIGEST_AT_IMPORT = _sources_digest()
 
 
 @dataclass
@@ -54,8 +70,9 @@ def derive_kernels() -> dict[str, CompiledKernel]:
 
 def load_kernels(cache: Path | None, key: str) -> dict[str, CompiledKernel]:
     """The kernels from cache/<key>/, derived and stored there first if missing.
-    cache=None: always derive, store nothing."""
-    if cache is None:
+    cache=None, or generator sources changed since this process started: derive, store
+    nothing."""
+    if cache is None or _sources_digest() != _DIGEST_AT_IMPORT:
         return derive_kernels()
     folder = Path(cache) / key
     index = folder / "kernels.json"

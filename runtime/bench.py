@@ -14,8 +14,8 @@ measured in the same run, as a ratio ours / baseline. Issue 7 targets in bracket
 - scaling with K = 1, 2, 4, 8, 16, 32 tanks of 3 modes: generation time, C size, xdot time,
   with the reference derivation as baseline where it finishes in reasonable time (K <= 8).
 
-C timings are process CPU time, best of many batches (the machine is shared). Results go to
-results/bench.json.
+C timings are process CPU time, best of many batches (the machine is shared); xdot both for
+independent calls (throughput) and chained ones (latency). Results go to results/bench.json.
 """
 
 from __future__ import annotations
@@ -58,13 +58,14 @@ int main(void) {{
     double best = 1e30, sink = 0.0;
     int i, k, r;
     {decl}
+    for (i = 0; i < {nout}; ++i) out[i] = 0.0;
     for (i = 0; i < {nx}; ++i) x[i] = x0[i] + 1e-3 * (i % 7);
     for (i = 0; i < {np}; ++i) p[i] = p0[i];
     u[0] = 1000.0;
     for (r = 0; r < {batches}; ++r) {{
         const double t = cpu_now();
         for (k = 0; k < {n}; ++k) {{
-            x[10] += 1e-12;
+            x[10] = x0[10] + {feed} * out[{probe}];  /* feed 0: calls independent */
             {call};
             sink += out[{probe}];
         }}
@@ -111,20 +112,23 @@ def _nums(values) -> str:
     return ", ".join(repr(float(v)) for v in values)
 
 
-def time_model_xdot(model, n: int = 5000, batches: int = 40) -> float:
-    """Microseconds per <name>_xdot call of a generated C model."""
+def time_model_xdot(model, n: int = 5000, batches: int = 40, chain: bool = False) -> float:
+    """Microseconds per <name>_xdot call of a generated C model. chain: each call's input
+    depends on the previous output (latency, as inside an integrator) instead of independent
+    calls that the CPU may overlap (throughput)."""
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "bench.c"
         src.write_text(EVAL_HARNESS.format(
             header=f"{model.name}_model.h", nx=model.nx, nu=model.nu, np=model.np,
             nout=model.nx, x0=_nums(model.initial_state()), p0=_nums(model.nominal_params()),
-            decl="", call=f"{model.name}_xdot(x, u, p, out)", probe=7, n=n, batches=batches))
+            decl="", call=f"{model.name}_xdot(x, u, p, out)", probe=7, n=n, batches=batches,
+            feed="1e-9" if chain else "0.0"))
         out = _compile_run([src, model.folder / f"{model.name}_model.c"], model.folder,
                            Path(tmp) / "bench")
         return float(out[0])
 
 
-def time_casadi_ldl(ref_model, n: int = 5000, batches: int = 40) -> float:
+def time_casadi_ldl(ref_model, n: int = 5000, batches: int = 40, chain: bool = False) -> float:
     """Baseline: CasADi-generated C of the reference M(x, p) and f(x, u, p), solved by CasADi's
     dense LDL inside the generated code (speeds only: the cheap kinematics left out)."""
     M_f, f_f = ref_model.function("mass_matrix"), ref_model.function("forcing")
@@ -147,7 +151,8 @@ def time_casadi_ldl(ref_model, n: int = 5000, batches: int = 40) -> float:
             header="base.h", nx=ref_model.nx, nu=ref_model.nu, np=ref_model.np,
             nout=ref_model.n_speeds, x0=_nums(ref_model.initial_state()),
             p0=_nums(ref_model.nominal_params()), decl=decl,
-            call="base_xdot(arg, res, iw, w, 0)", probe=0, n=n, batches=batches))
+            call="base_xdot(arg, res, iw, w, 0)", probe=0, n=n, batches=batches,
+            feed="1e-9" if chain else "0.0"))
         out = _compile_run([src, Path(tmp) / "base.c"], Path(tmp), Path(tmp) / "bench")
         return float(out[0])
 
@@ -270,12 +275,19 @@ def main() -> int:
         us = time_model_xdot(m_ours)
         us_ldl = time_casadi_ldl(m_ref)
         us_ref = time_model_xdot(m_ref)
+        lat = time_model_xdot(m_ours, chain=True)
+        lat_ldl = time_casadi_ldl(m_ref, chain=True)
         out["xdot_us"] = {"ours": us, "baseline_casadi_ldl": us_ldl,
                           "reference_derivation_c": us_ref, "ratio": _ratio(us, us_ldl),
-                          "target_us": 2.0}
+                          "target_us": 2.0, "ours_chained": lat,
+                          "baseline_casadi_ldl_chained": lat_ldl,
+                          "ratio_chained": _ratio(lat, lat_ldl)}
         print(f"  ours {us:.3f} us; baseline CasADi C + dense LDL {us_ldl:.3f} us; ratio "
               f"{_ratio(us, us_ldl):.3f}  [target <= 2 us]\n"
-              f"  (reference derivation's C with the block solve: {us_ref:.3f} us)", flush=True)
+              f"  (reference derivation's C with the block solve: {us_ref:.3f} us)\n"
+              f"  chained calls (each input from the previous output, as in an integrator): "
+              f"ours {lat:.3f} us, baseline {lat_ldl:.3f} us, ratio {_ratio(lat, lat_ldl):.3f}",
+              flush=True)
 
         print("integration, 600 s at 100 Hz ...", flush=True)
         loop_c = c_rk4_loop(m_ours)

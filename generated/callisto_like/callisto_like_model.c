@@ -310,16 +310,18 @@ static void k_pend_kin(const double *in, double *out)
     const double pk_c7 = pk_c2*pk_c6;
     const double pk_c8 = pk_c0*pk_c5;
     const double pk_c9 = pk_c5*pk_c6;
-    const double pk_c10 = dl*pk_c1;
+    const double pk_c10 = pk_c0*pk_c1;
     const double pk_c11 = dth_z*pk_c8;
     const double pk_c12 = dl*pk_c4;
-    const double pk_c13 = pk_c10*pk_c6;
-    const double pk_c14 = dth_z*pk_c9;
-    const double pk_c15 = 2*dth_y;
-    const double pk_c16 = 2*dth_z;
-    const double pk_c17 = pk_c12*pk_c16;
-    const double pk_c18 = (dth_y*dth_y);
-    const double pk_c19 = (dth_z*dth_z);
+    const double pk_c13 = pk_c1*pk_c6;
+    const double pk_c14 = dl*pk_c13;
+    const double pk_c15 = dth_z*pk_c9;
+    const double pk_c16 = 2*dth_y;
+    const double pk_c17 = 2*dth_z;
+    const double pk_c18 = pk_c12*pk_c17;
+    const double pk_c19 = (dth_y*dth_y);
+    const double pk_c20 = (dth_z*dth_z);
+    const double pk_c21 = (l*l);
     out[0] = h - pk_c3;
     out[1] = -pk_c5;
     out[2] = pk_c7;
@@ -329,12 +331,17 @@ static void k_pend_kin(const double *in, double *out)
     out[6] = pk_c8;
     out[7] = -pk_c2;
     out[8] = -pk_c9;
-    out[9] = dh + dth_y*pk_c7 - pk_c0*pk_c10 + pk_c11;
+    out[9] = dh - dl*pk_c10 + dth_y*pk_c7 + pk_c11;
     out[10] = -dth_z*pk_c2 - pk_c12;
-    out[11] = dth_y*pk_c3 + pk_c13 - pk_c14;
-    out[12] = ddh - ddl*pk_c0*pk_c1 + pk_c0*pk_c17 + pk_c13*pk_c15 - pk_c14*pk_c15 + pk_c18*pk_c3 + pk_c19*pk_c3;
-    out[13] = -ddl*pk_c4 + l*pk_c19*pk_c4 - pk_c10*pk_c16;
-    out[14] = ddl*pk_c1*pk_c6 + 2*dl*dth_y*pk_c0*pk_c1 - pk_c11*pk_c15 - pk_c17*pk_c6 - pk_c18*pk_c7 - pk_c19*pk_c7;
+    out[11] = dth_y*pk_c3 + pk_c14 - pk_c15;
+    out[12] = ddh - ddl*pk_c10 + pk_c0*pk_c18 + pk_c14*pk_c16 - pk_c15*pk_c16 + pk_c19*pk_c3 + pk_c20*pk_c3;
+    out[13] = -ddl*pk_c4 - dl*pk_c1*pk_c17 + l*pk_c20*pk_c4;
+    out[14] = ddl*pk_c1*pk_c6 + 2*dl*dth_y*pk_c0*pk_c1 - pk_c11*pk_c16 - pk_c18*pk_c6 - pk_c19*pk_c7 - pk_c20*pk_c7;
+    out[15] = pk_c10;
+    out[16] = pk_c4;
+    out[17] = -pk_c13;
+    out[18] = (pk_c1*pk_c1)*pk_c21;
+    out[19] = pk_c21;
 }
 
 /* Kernel pend (generator/bodies.py): the same code for every vehicle. */
@@ -465,94 +472,85 @@ static void k_pend_red(const double *in, double *tri, double *rhs, double *keep,
     const double rax = in[24];
     const double ray = in[25];
     const double raz = in[26];
-    const double pr_c0 = e1y*e2z - e1z*e2y;
-    const double pr_c1 = e1x*e2x + e1y*e2y + e1z*e2z;
-    const double pr_c2 = (e1x*e1x) + (e1y*e1y) + (e1z*e1z);
-    const double pr_c3 = (e2x*e2x) + (e2y*e2y) + (e2z*e2z);
-    const double pr_c4 = -(pr_c1*pr_c1) + pr_c2*pr_c3;
-    const double pr_c5 = (1.0/(pr_c4));
-    const double pr_c6 = m*pr_c5;
-    const double pr_c7 = -e1x*e2z + e1z*e2x;
-    const double pr_c8 = pr_c0*pr_c6;
-    const double pr_c9 = e1x*e2y - e1y*e2x;
-    const double pr_c10 = pr_c6*pr_c7;
-    const double pr_c11 = -pr_c7*rz + pr_c9*ry;
-    const double pr_c12 = pr_c6*pr_c9;
-    const double pr_c13 = pr_c0*rz - pr_c9*rx;
-    const double pr_c14 = pr_c11*pr_c6;
-    const double pr_c15 = -pr_c0*ry + pr_c7*rx;
-    const double pr_c16 = pr_c5*tau_y;
-    const double pr_c17 = -pr_c1;
-    const double pr_c18 = pr_c5*tau_z;
-    const double pr_c19 = pr_c16*pr_c3 + pr_c17*pr_c18;
-    const double pr_c20 = pr_c16*pr_c17 + pr_c18*pr_c2;
-    const double pr_c21 = 2*wy;
-    const double pr_c22 = 2*rdy;
-    const double pr_c23 = -ry*wz + rz*wy;
-    const double pr_c24 = rx*wz - rz*wx;
-    const double pr_c25 = m*(gz + pr_c21*rdx - pr_c22*wx + pr_c23*wy - pr_c24*wx - raz + vx*wy - vy*wx);
-    const double pr_c26 = -rx*wy + ry*wx;
-    const double pr_c27 = m*(gy - pr_c23*wz + pr_c26*wx - ray - 2*rdx*wz + 2*rdz*wx - vx*wz + vz*wx);
-    const double pr_c28 = m*(gx - pr_c21*rdz + pr_c22*wz + pr_c24*wz - pr_c26*wy - rax + vy*wz - vz*wy);
-    const double pr_c29 = pr_c0*pr_c28 + pr_c25*pr_c9 + pr_c27*pr_c7;
-    const double pr_c30 = -e1x*pr_c19 - e2x*pr_c20 + pr_c0*pr_c29*pr_c5;
-    const double pr_c31 = -e1y*pr_c19 - e2y*pr_c20 + pr_c29*pr_c5*pr_c7;
-    const double pr_c32 = -e1z*pr_c19 - e2z*pr_c20 + pr_c29*pr_c5*pr_c9;
-    const double pr_c33 = pr_c3*pr_c5;
-    const double pr_c34 = pr_c17*pr_c5;
-    const double pr_c35 = -e1y*rz + e1z*ry;
-    const double pr_c36 = -e2y*rz + e2z*ry;
-    const double pr_c37 = e1x*rz - e1z*rx;
-    const double pr_c38 = e2x*rz - e2z*rx;
-    const double pr_c39 = -e1x*ry + e1y*rx;
-    const double pr_c40 = -e2x*ry + e2y*rx;
-    const double pr_c41 = pr_c2*pr_c5;
-    const double pr_c42 = (1.0/(m));
-    const double pr_c43 = e1x*pr_c28 + e1y*pr_c27 + e1z*pr_c25;
-    const double pr_c44 = e2x*pr_c28 + e2y*pr_c27 + e2z*pr_c25;
-    tri[0] += (pr_c0*pr_c0)*pr_c6;
-    tri[1] += pr_c7*pr_c8;
-    tri[2] += pr_c6*(pr_c7*pr_c7);
-    tri[3] += pr_c8*pr_c9;
-    tri[4] += pr_c10*pr_c9;
-    tri[5] += pr_c6*(pr_c9*pr_c9);
-    tri[6] += pr_c11*pr_c8;
-    tri[7] += pr_c10*pr_c11;
-    tri[8] += pr_c11*pr_c12;
-    tri[9] += (pr_c11*pr_c11)*pr_c6;
-    tri[10] += pr_c13*pr_c8;
-    tri[11] += pr_c10*pr_c13;
-    tri[12] += pr_c12*pr_c13;
-    tri[13] += pr_c13*pr_c14;
-    tri[14] += (pr_c13*pr_c13)*pr_c6;
-    tri[15] += pr_c15*pr_c8;
-    tri[16] += pr_c10*pr_c15;
-    tri[17] += pr_c12*pr_c15;
-    tri[18] += pr_c14*pr_c15;
-    tri[19] += pr_c13*pr_c15*pr_c6;
-    tri[20] += (pr_c15*pr_c15)*pr_c6;
-    rhs[0] += pr_c30;
-    rhs[1] += pr_c31;
-    rhs[2] += pr_c32;
-    rhs[3] += -pr_c31*rz + pr_c32*ry;
-    rhs[4] += pr_c30*rz - pr_c32*rx;
-    rhs[5] += -pr_c30*ry + pr_c31*rx;
-    keep[0] = e1x*pr_c33 + e2x*pr_c34;
-    keep[1] = e1y*pr_c33 + e2y*pr_c34;
-    keep[2] = e1z*pr_c33 + e2z*pr_c34;
-    keep[3] = pr_c33*pr_c35 + pr_c34*pr_c36;
-    keep[4] = pr_c33*pr_c37 + pr_c34*pr_c38;
-    keep[5] = pr_c33*pr_c39 + pr_c34*pr_c40;
-    keep[6] = e1x*pr_c34 + e2x*pr_c41;
-    keep[7] = e1y*pr_c34 + e2y*pr_c41;
-    keep[8] = e1z*pr_c34 + e2z*pr_c41;
-    keep[9] = pr_c34*pr_c35 + pr_c36*pr_c41;
-    keep[10] = pr_c34*pr_c37 + pr_c38*pr_c41;
-    keep[11] = pr_c34*pr_c39 + pr_c40*pr_c41;
-    keep[12] = pr_c19*pr_c42 + pr_c42*(pr_c33*pr_c43 + pr_c34*pr_c44);
-    keep[13] = pr_c20*pr_c42 + pr_c42*(pr_c34*pr_c43 + pr_c41*pr_c44);
-    chk[0] = pr_c4;
-    chk[1] = pr_c3;
+    const double nx = in[27];
+    const double ny = in[28];
+    const double nz = in[29];
+    const double g11 = in[30];
+    const double g22 = in[31];
+    const double pr_c0 = m*nx;
+    const double pr_c1 = m*ny;
+    const double pr_c2 = -ny*rz + nz*ry;
+    const double pr_c3 = m*nz;
+    const double pr_c4 = nx*rz - nz*rx;
+    const double pr_c5 = m*pr_c2;
+    const double pr_c6 = -nx*ry + ny*rx;
+    const double pr_c7 = (1.0/(g11));
+    const double pr_c8 = e1x*pr_c7;
+    const double pr_c9 = (1.0/(g22));
+    const double pr_c10 = e2x*pr_c9;
+    const double pr_c11 = 2*wz;
+    const double pr_c12 = 2*rdz;
+    const double pr_c13 = rx*wz - rz*wx;
+    const double pr_c14 = -rx*wy + ry*wx;
+    const double pr_c15 = gx + pr_c11*rdy - pr_c12*wy + pr_c13*wz - pr_c14*wy - rax + vy*wz - vz*wy;
+    const double pr_c16 = -ry*wz + rz*wy;
+    const double pr_c17 = gy - pr_c11*rdx + pr_c12*wx + pr_c14*wx - pr_c16*wz - ray - vx*wz + vz*wx;
+    const double pr_c18 = gz - pr_c13*wx + pr_c16*wy - raz + 2*rdx*wy - 2*rdy*wx + vx*wy - vy*wx;
+    const double pr_c19 = pr_c0*pr_c15 + pr_c1*pr_c17 + pr_c18*pr_c3;
+    const double pr_c20 = nx*pr_c19 - pr_c10*tau_z - pr_c8*tau_y;
+    const double pr_c21 = e1y*pr_c7;
+    const double pr_c22 = e2y*pr_c9;
+    const double pr_c23 = ny*pr_c19 - pr_c21*tau_y - pr_c22*tau_z;
+    const double pr_c24 = e1z*pr_c7;
+    const double pr_c25 = e2z*pr_c9;
+    const double pr_c26 = nz*pr_c19 - pr_c24*tau_y - pr_c25*tau_z;
+    const double pr_c27 = (1.0/(m));
+    const double pr_c28 = m*pr_c15;
+    const double pr_c29 = m*pr_c17;
+    const double pr_c30 = m*pr_c18;
+    tri[0] += m*(nx*nx);
+    tri[1] += ny*pr_c0;
+    tri[2] += m*(ny*ny);
+    tri[3] += nz*pr_c0;
+    tri[4] += nz*pr_c1;
+    tri[5] += m*(nz*nz);
+    tri[6] += pr_c0*pr_c2;
+    tri[7] += pr_c1*pr_c2;
+    tri[8] += pr_c2*pr_c3;
+    tri[9] += m*(pr_c2*pr_c2);
+    tri[10] += pr_c0*pr_c4;
+    tri[11] += pr_c1*pr_c4;
+    tri[12] += pr_c3*pr_c4;
+    tri[13] += pr_c4*pr_c5;
+    tri[14] += m*(pr_c4*pr_c4);
+    tri[15] += pr_c0*pr_c6;
+    tri[16] += pr_c1*pr_c6;
+    tri[17] += pr_c3*pr_c6;
+    tri[18] += pr_c5*pr_c6;
+    tri[19] += m*pr_c4*pr_c6;
+    tri[20] += m*(pr_c6*pr_c6);
+    rhs[0] += pr_c20;
+    rhs[1] += pr_c23;
+    rhs[2] += pr_c26;
+    rhs[3] += -pr_c23*rz + pr_c26*ry;
+    rhs[4] += pr_c20*rz - pr_c26*rx;
+    rhs[5] += -pr_c20*ry + pr_c23*rx;
+    keep[0] = pr_c8;
+    keep[1] = pr_c21;
+    keep[2] = pr_c24;
+    keep[3] = pr_c7*(-e1y*rz + e1z*ry);
+    keep[4] = pr_c7*(e1x*rz - e1z*rx);
+    keep[5] = pr_c7*(-e1x*ry + e1y*rx);
+    keep[6] = pr_c10;
+    keep[7] = pr_c22;
+    keep[8] = pr_c25;
+    keep[9] = pr_c9*(-e2y*rz + e2z*ry);
+    keep[10] = pr_c9*(e2x*rz - e2z*rx);
+    keep[11] = pr_c9*(-e2x*ry + e2y*rx);
+    keep[12] = pr_c27*(pr_c7*tau_y + pr_c7*(e1x*pr_c28 + e1y*pr_c29 + e1z*pr_c30));
+    keep[13] = pr_c27*(pr_c9*tau_z + pr_c9*(e2x*pr_c28 + e2y*pr_c29 + e2z*pr_c30));
+    chk[0] = g11*g22;
+    chk[1] = g22;
 }
 
 /* Kernel pend_out (generator/bodies.py): the same code for every vehicle. */
@@ -890,12 +888,12 @@ static void mode_inputs(int m, const double *x, const double *u, const double *p
     for (i = 0; i < 6; ++i) {
         kin_in[4 + i] = q[1 + i];
     }
-    k_pend_kin(kin_in, in + 12);  /* r, e1, e2, rd, ra in tank axes */
+    k_pend_kin(kin_in, in + 12);  /* r, e1, e2, rd, ra, n in tank axes; g11, g22 */
     in[9] = q[0];
     in[10] = u[9 + 2 * m];
     in[11] = u[10 + 2 * m];
     if (!t->aligned) {  /* tank axes -> F_S components */
-        for (k = 0; k < 5; ++k) {
+        for (k = 0; k < 6; ++k) {
             double *a = in + 12 + 3 * k;
             const double a0 = a[0], a1 = a[1], a2 = a[2];
             for (i = 0; i < 3; ++i) {
@@ -922,7 +920,7 @@ static const int TRI_J[21] = {
  */
 static void blocks(const double *x, const double *u, const double *p, double *blk)
 {
-    double hub[19], head[9], in[27], out[45], tri[21] = {0.0};
+    double hub[19], head[9], in[32], out[45], tri[21] = {0.0};
     double *fh = blk + OFF_FH;
     int i, k, m;
     hub_terms(x, u, hub, head);
@@ -1009,7 +1007,7 @@ static int cholesky6(const double *S, const double *r, double *a)
 static int speeds_dot(const double *x, const double *u, const double *p, double *kin,
                       double *udot)
 {
-    double hub[19], head[9], in[27], tri[21] = {0.0}, S[36], r[6], chk[2];
+    double hub[19], head[9], in[32], tri[21] = {0.0}, S[36], r[6], chk[2];
     double keep[NM1][14];  /* per mode: K (2x6) and k0 (2) for the back substitution */
     int i, k, m;
     hub_terms(x, u, hub, head);
