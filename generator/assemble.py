@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from generator.kernels import TRI
+from generator.kernels import MOMENTS, TRI
 from generator.layout import build_layout
 from generator.spec import VehicleSpec
 from generator.structured_solve import cholesky_solve
@@ -105,6 +105,20 @@ def _hub(x, u, call: Call) -> tuple[list, ...]:
     return v, w, gN, list(hub[0:7]), list(hub[7:10]), list(hub[10:19])
 
 
+def _rigid_bodies(pl: dict, p, head: list, call: Call, zero) -> list:
+    """Hub block lower triangle (21) and forcing (6) of all rigid bodies (dry body and every
+    tank's nonsloshing liquid): their moments summed body by body, then turned into Kane terms
+    once (generator/bodies.py `rigid_sum`, `rigid_tot`)."""
+    mom = [zero] * MOMENTS
+    inputs = [_dry_inputs(p, head)] + [_fixed_liquid_inputs(tk, p, head, zero)
+                                       for tk in pl["tanks"]]
+    for inp in inputs:
+        vals = call("rigid_sum", inp)
+        for k in range(MOMENTS):
+            mom[k] = mom[k] + vals[k]
+    return list(call("rigid_tot", head + mom))
+
+
 def blocks(pl: dict, x, u, p, call: Call, zero=0.0) -> Blocks:
     """Mass-matrix blocks, forcing and kinematics, summed body by body."""
     v, w, _gN, kin, g, _C = _hub(x, u, call)
@@ -116,12 +130,9 @@ def blocks(pl: dict, x, u, p, call: Call, zero=0.0) -> Blocks:
         for k in range(len(acc)):
             acc[k] = acc[k] + vals[off + k]
 
-    rigid_inputs = [_dry_inputs(p, head)]
-    rigid_inputs += [_fixed_liquid_inputs(tk, p, head, zero) for tk in pl["tanks"]]
-    for inp in rigid_inputs:
-        rc = call("rigid", inp)
-        add(tri, rc)
-        add(f_h, rc, 21)
+    rc = _rigid_bodies(pl, p, head, call, zero)
+    add(tri, rc)
+    add(f_h, rc, 21)
     B, D, f_p = [], [], []
     for j, md in enumerate(pl["modes"]):
         inp, _r, _rd = _mode_inputs(pl, j, md, x, u, p, head, call)
@@ -151,12 +162,9 @@ def xdot(pl: dict, x, u, p, call: Call, sqrt: Callable, zero=0.0) -> tuple[list,
         for k in range(len(acc)):
             acc[k] = acc[k] + vals[off + k]
 
-    rigid_inputs = [_dry_inputs(p, head)]
-    rigid_inputs += [_fixed_liquid_inputs(tk, p, head, zero) for tk in pl["tanks"]]
-    for inp in rigid_inputs:
-        rc = call("rigid", inp)
-        add(tri, rc)
-        add(rhs, rc, 21)
+    rc = _rigid_bodies(pl, p, head, call, zero)
+    add(tri, rc)
+    add(rhs, rc, 21)
     keep = []
     for j, md in enumerate(pl["modes"]):
         inp, _r, _rd = _mode_inputs(pl, j, md, x, u, p, head, call)

@@ -28,7 +28,7 @@ import sympy as sp
 import sympy.physics.mechanics as me
 from sympy.physics.vector import partial_velocity
 
-from generator.kernels import TRI
+from generator.kernels import MOMENTS, TRI
 from generator.lower import Kernel
 
 # Input names of every kernel, in order (the C template and assemble.py fill them by position).
@@ -45,6 +45,14 @@ PEND_IN = (*HUB_ACC, "m", "tau_y", "tau_z", "rx", "ry", "rz", "e1x", "e1y", "e1z
 RIGID_IN = (*HUB_ACC, "m", "cx", "cy", "cz", "cdx", "cdy", "cdz", "cax", "cay", "caz",
             "Jxx", "Jyy", "Jzz", "Jxy", "Jxz", "Jyz")
 # outputs: hub block lower triangle (21), hub forcing (6)
+# rigid_sum (same inputs): the body's MOMENTS (34): m, m c (3), m c c^T (6, SYM6 order),
+# J (6), m c' (3), m c'' (3), m c' c^T (9, row-major), m c x c'' (3)
+SYM6 = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+RIGID_TOT_IN = (*HUB_ACC, "M", "sx", "sy", "sz", "Pxx", "Pyy", "Pzz", "Pxy", "Pxz", "Pyz",
+                "Jxx", "Jyy", "Jzz", "Jxy", "Jxz", "Jyz", "sdx", "sdy", "sdz",
+                "sddx", "sddy", "sddz", *(f"N{i}{j}" for i in range(3) for j in range(3)),
+                "Tx", "Ty", "Tz")
+# rigid_tot outputs: hub block lower triangle (21), hub forcing (6) of all rigid bodies
 # pend_red (same inputs as pend): the pendulum with its own accelerations eliminated, for xdot:
 # hub block lower triangle (21), hub right-hand side (6), back substitution K (12, 2x6 row-major)
 # and k0 (2) such that (ddth_y, ddth_z) = k0 - K (dv, dw), and det G and G_22 of the Gram matrix
@@ -183,6 +191,13 @@ def _pendulum_reduced() -> Kernel:
 
 def _rigid() -> tuple[Kernel, Kernel]:
     s = _syms(RIGID_IN)
+    (v, w, m, c, cd, J), terms = _rigid_terms(s)
+    rigid = _kernel("rc", s, terms)
+    return rigid, _kernel("ro", s, _sums(v, w, m, c, cd, J))
+
+
+def _rigid_terms(s: list[sp.Symbol]) -> tuple[tuple, list]:
+    """Kane terms of one rigid body rotating with F_S: hub block lower triangle, forcing."""
     v, w, g = sp.Matrix(s[0:3]), sp.Matrix(s[3:6]), sp.Matrix(s[6:9])
     m = s[9]
     c, cd, ca = sp.Matrix(s[10:13]), sp.Matrix(s[13:16]), sp.Matrix(s[16:19])
@@ -196,8 +211,56 @@ def _rigid() -> tuple[Kernel, Kernel]:
     tq = -w.cross(J * w)  # inertia torque without the angular acceleration term
     for k in range(3):
         f[3 + k] += tq[k]
-    rigid = _kernel("rc", s, [M[i, j] for i, j in TRI] + f)
-    return rigid, _kernel("ro", s, _sums(v, w, m, c, cd, J))
+    return (v, w, m, c, cd, J), [M[i, j] for i, j in TRI] + f
+
+
+def _moments(m, c, cd, ca, J6) -> list:
+    """The sums through which rigid bodies rotating with F_S enter Kane's equations (MOMENTS)."""
+    mc, mcd = m * c, m * cd
+    return [m, *mc, *(mc[i] * c[j] for i, j in SYM6), *J6, *mcd, *(m * ca),
+            *(mcd[i] * c[j] for i in range(3) for j in range(3)), *mc.cross(ca)]
+
+
+def _rigid_sum() -> tuple[Kernel, Kernel]:
+    """All rigid bodies rotate with F_S, so their Kane terms are linear in a few moments:
+    mass M, s = sum m c, P = sum m c c^T, J = sum J_i, sd = sum m c', sdd = sum m c'',
+    N = sum m c' c^T, T = sum m c x c''. `rigid_sum` accumulates them body by body and
+    `rigid_tot` turns them into the hub block and forcing once (with w x (w x c) summed as
+    -w x (P w), c x (w x c') as w tr N - N w). Checked here against `_rigid`'s terms for one
+    body, which by linearity proves the sum."""
+    s = _syms(RIGID_IN)
+    c, cd, ca = sp.Matrix(s[10:13]), sp.Matrix(s[13:16]), sp.Matrix(s[16:19])
+    acc = _kernel("rs", s, _moments(s[9], c, cd, ca, s[19:25]))
+    assert len(acc.results) == MOMENTS
+
+    t = _syms(RIGID_TOT_IN)
+    v, w, g = sp.Matrix(t[0:3]), sp.Matrix(t[3:6]), sp.Matrix(t[6:9])
+    M, sv = t[9], sp.Matrix(t[10:13])
+    Pxx, Pyy, Pzz, Pxy, Pxz, Pyz = t[13:19]
+    P = sp.Matrix([[Pxx, Pxy, Pxz], [Pxy, Pyy, Pyz], [Pxz, Pyz, Pzz]])
+    Jxx, Jyy, Jzz, Jxy, Jxz, Jyz = t[19:25]
+    J = sp.Matrix([[Jxx, Jxy, Jxz], [Jxy, Jyy, Jyz], [Jxz, Jyz, Jzz]])
+    sd, sdd = sp.Matrix(t[25:28]), sp.Matrix(t[28:31])
+    N, T = sp.Matrix(3, 3, t[31:40]), sp.Matrix(t[40:43])
+    A = sp.zeros(6, 6)
+    A[0:3, 0:3] = M * sp.eye(3)
+    sx = sp.Matrix([[0, -sv[2], sv[1]], [sv[2], 0, -sv[0]], [-sv[1], sv[0], 0]])  # [s x]
+    A[3:6, 0:3] = sx  # m (e_i x c) . e_k
+    A[0:3, 3:6] = sx.T
+    A[3:6, 3:6] = P.trace() * sp.eye(3) - P + J  # m (|c|^2 I - c c^T) + J
+    a0 = g - w.cross(v)
+    force = M * a0 - w.cross(w.cross(sv)) - 2 * w.cross(sd) - sdd
+    torque = (sv.cross(a0) + w.cross(P * w) - 2 * (w * N.trace() - N * w) - T
+              - w.cross(J * w))
+    tot = [A[i, j] for i, j in TRI] + [*force, *torque]
+    # one body: the moments of _rigid's body give _rigid's terms
+    one = dict(zip(t[9:], _moments(s[9], c, cd, ca, s[19:25]), strict=True))
+    one.update(zip(t[0:9], s[0:9], strict=True))
+    _, terms = _rigid_terms(s)
+    for a, b in zip(tot, terms, strict=True):
+        if sp.expand(a.xreplace(one) - b) != 0:
+            raise AssertionError("rigid-body moments do not reproduce the Kane terms")
+    return acc, _kernel("rt", t, tot)
 
 
 def _hub() -> Kernel:
@@ -241,7 +304,9 @@ def body_kernels() -> dict[str, Kernel]:
     """All kernels by name (derived once per process; about 0.2 s)."""
     pend, pend_out = _pendulum()
     pend_red = _pendulum_reduced()
-    rigid, rigid_out = _rigid()
+    _rigid_kernel, rigid_out = _rigid()  # its terms are what rigid_sum/rigid_tot reproduce
+    rigid_sum, rigid_tot = _rigid_sum()
     return {"hub": _hub(), "pend_kin": _pendulum_kinematics(), "pend": pend,
-            "pend_red": pend_red, "pend_out": pend_out, "rigid": rigid,
+            "pend_red": pend_red, "pend_out": pend_out,
+            "rigid_sum": rigid_sum, "rigid_tot": rigid_tot,
             "rigid_out": rigid_out, "out_hub": _out_hub(), "out_tank": _out_tank()}

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import jinja2
 
-from generator.kernels import TRI, CompiledKernel
+from generator.kernels import MOMENTS, TRI, CompiledKernel
 from generator.layout import build_layout, describe
 from generator.spec import VehicleSpec
 
@@ -104,7 +104,8 @@ def _names(names, macro_prefix: str) -> list[dict]:
 # Where the per-body kernels' results go in C: (array, count, "=" or "+="), in result order.
 # Accumulating in place saves a copy and a loop per body; the template passes the arrays.
 KERNEL_OUTPUTS: dict[str, tuple[tuple[str, int, str], ...]] = {
-    "rigid": (("tri", 21, "+="), ("rhs", 6, "+=")),
+    "rigid_sum": (("mom", 34, "+="),),
+    "rigid_tot": (("tri", 21, "+="), ("rhs", 6, "+=")),
     "pend_red": (("tri", 21, "+="), ("rhs", 6, "+="), ("keep", 14, "="), ("chk", 2, "=")),
     "rigid_out": (("sums", 11, "+="),),
     "pend_out": (("sums", 11, "+="),),
@@ -173,6 +174,7 @@ def build_structured_context(pl: dict, spec: VehicleSpec, kernels: dict[str, Com
         "tanks": tanks,
         "modes": [{"tank": m["tank"], "p": m["p"]} for m in pl["modes"]],
         "tri": TRI,
+        "moments": MOMENTS,
     }
 
 

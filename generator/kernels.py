@@ -21,6 +21,7 @@ import casadi as ca
 
 # Lower triangle of the 6x6 hub block, row-major (i >= j): the order of every "tri" result.
 TRI: list[tuple[int, int]] = [(i, j) for i in range(6) for j in range(i + 1)]
+MOMENTS = 34  # rigid-body moments (generator/bodies.py `rigid_sum`)
 
 _ROOT = Path(__file__).resolve().parent.parent
 

@@ -1409,18 +1409,9 @@ static void k_pend_out(const double *in, double *sums)
     sums[10] += m*(-po_c0*ry + po_c1*rx);
 }
 
-/* Kernel rigid (generator/bodies.py): the same code for every vehicle. */
-static void k_rigid(const double *in, double *tri, double *rhs)
+/* Kernel rigid_sum (generator/bodies.py): the same code for every vehicle. */
+static void k_rigid_sum(const double *in, double *mom)
 {
-    const double vx = in[0];
-    const double vy = in[1];
-    const double vz = in[2];
-    const double wx = in[3];
-    const double wy = in[4];
-    const double wz = in[5];
-    const double gx = in[6];
-    const double gy = in[7];
-    const double gz = in[8];
     const double m = in[9];
     const double cx = in[10];
     const double cy = in[11];
@@ -1437,48 +1428,135 @@ static void k_rigid(const double *in, double *tri, double *rhs)
     const double Jxy = in[22];
     const double Jxz = in[23];
     const double Jyz = in[24];
-    const double rc_c0 = cz*m;
-    const double rc_c1 = cy*m;
-    const double rc_c2 = (cy*cy);
-    const double rc_c3 = (cz*cz);
-    const double rc_c4 = cx*m;
-    const double rc_c5 = (cx*cx);
-    const double rc_c6 = -cx*wy + cy*wx;
-    const double rc_c7 = cx*wz - cz*wx;
-    const double rc_c8 = -cax + 2*cdy*wz - 2*cdz*wy + gx - rc_c6*wy + rc_c7*wz + vy*wz - vz*wy;
-    const double rc_c9 = -cy*wz + cz*wy;
-    const double rc_c10 = -cay - 2*cdx*wz + 2*cdz*wx + gy + rc_c6*wx - rc_c9*wz - vx*wz + vz*wx;
-    const double rc_c11 = -caz + 2*cdx*wy - 2*cdy*wx + gz - rc_c7*wx + rc_c9*wy + vx*wy - vy*wx;
-    const double rc_c12 = Jxy*wx + Jyy*wy + Jyz*wz;
-    const double rc_c13 = Jxz*wx + Jyz*wy + Jzz*wz;
-    const double rc_c14 = Jxx*wx + Jxy*wy + Jxz*wz;
-    tri[0] += m;
+    const double rs_c0 = cx*m;
+    const double rs_c1 = cy*m;
+    const double rs_c2 = cz*m;
+    mom[0] += m;
+    mom[1] += rs_c0;
+    mom[2] += rs_c1;
+    mom[3] += rs_c2;
+    mom[4] += (cx*cx)*m;
+    mom[5] += (cy*cy)*m;
+    mom[6] += (cz*cz)*m;
+    mom[7] += cy*rs_c0;
+    mom[8] += cz*rs_c0;
+    mom[9] += cz*rs_c1;
+    mom[10] += Jxx;
+    mom[11] += Jyy;
+    mom[12] += Jzz;
+    mom[13] += Jxy;
+    mom[14] += Jxz;
+    mom[15] += Jyz;
+    mom[16] += cdx*m;
+    mom[17] += cdy*m;
+    mom[18] += cdz*m;
+    mom[19] += cax*m;
+    mom[20] += cay*m;
+    mom[21] += caz*m;
+    mom[22] += cdx*rs_c0;
+    mom[23] += cdx*rs_c1;
+    mom[24] += cdx*rs_c2;
+    mom[25] += cdy*rs_c0;
+    mom[26] += cdy*rs_c1;
+    mom[27] += cdy*rs_c2;
+    mom[28] += cdz*rs_c0;
+    mom[29] += cdz*rs_c1;
+    mom[30] += cdz*rs_c2;
+    mom[31] += -cay*rs_c2 + caz*cy*m;
+    mom[32] += cax*rs_c2 - caz*rs_c0;
+    mom[33] += -cax*rs_c1 + cay*cx*m;
+}
+
+/* Kernel rigid_tot (generator/bodies.py): the same code for every vehicle. */
+static void k_rigid_tot(const double *in, double *tri, double *rhs)
+{
+    const double vx = in[0];
+    const double vy = in[1];
+    const double vz = in[2];
+    const double wx = in[3];
+    const double wy = in[4];
+    const double wz = in[5];
+    const double gx = in[6];
+    const double gy = in[7];
+    const double gz = in[8];
+    const double M = in[9];
+    const double sx = in[10];
+    const double sy = in[11];
+    const double sz = in[12];
+    const double Pxx = in[13];
+    const double Pyy = in[14];
+    const double Pzz = in[15];
+    const double Pxy = in[16];
+    const double Pxz = in[17];
+    const double Pyz = in[18];
+    const double Jxx = in[19];
+    const double Jyy = in[20];
+    const double Jzz = in[21];
+    const double Jxy = in[22];
+    const double Jxz = in[23];
+    const double Jyz = in[24];
+    const double sdx = in[25];
+    const double sdy = in[26];
+    const double sdz = in[27];
+    const double sddx = in[28];
+    const double sddy = in[29];
+    const double sddz = in[30];
+    const double N00 = in[31];
+    const double N01 = in[32];
+    const double N02 = in[33];
+    const double N10 = in[34];
+    const double N11 = in[35];
+    const double N12 = in[36];
+    const double N20 = in[37];
+    const double N21 = in[38];
+    const double N22 = in[39];
+    const double Tx = in[40];
+    const double Ty = in[41];
+    const double Tz = in[42];
+    const double rt_c0 = 2*wz;
+    const double rt_c1 = 2*sdz;
+    const double rt_c2 = sx*wz - sz*wx;
+    const double rt_c3 = gx + vy*wz - vz*wy;
+    const double rt_c4 = -sx*wy + sy*wx;
+    const double rt_c5 = gy - vx*wz + vz*wx;
+    const double rt_c6 = -sy*wz + sz*wy;
+    const double rt_c7 = 2*wy;
+    const double rt_c8 = 2*wx;
+    const double rt_c9 = gz + vx*wy - vy*wx;
+    const double rt_c10 = N00 + N11 + N22;
+    const double rt_c11 = Pxz*wx + Pyz*wy + Pzz*wz;
+    const double rt_c12 = Jxy*wx + Jyy*wy + Jyz*wz;
+    const double rt_c13 = Jxz*wx + Jyz*wy + Jzz*wz;
+    const double rt_c14 = Pxy*wx + Pyy*wy + Pyz*wz;
+    const double rt_c15 = Pxx*wx + Pxy*wy + Pxz*wz;
+    const double rt_c16 = Jxx*wx + Jxy*wy + Jxz*wz;
+    tri[0] += M;
     tri[1] += 0;
-    tri[2] += m;
+    tri[2] += M;
     tri[3] += 0;
     tri[4] += 0;
-    tri[5] += m;
+    tri[5] += M;
     tri[6] += 0;
-    tri[7] += -rc_c0;
-    tri[8] += rc_c1;
-    tri[9] += Jxx + m*(rc_c2 + rc_c3);
-    tri[10] += rc_c0;
+    tri[7] += -sz;
+    tri[8] += sy;
+    tri[9] += Jxx + Pyy + Pzz;
+    tri[10] += sz;
     tri[11] += 0;
-    tri[12] += -rc_c4;
-    tri[13] += Jxy - cx*rc_c1;
-    tri[14] += Jyy + m*(rc_c3 + rc_c5);
-    tri[15] += -rc_c1;
-    tri[16] += rc_c4;
+    tri[12] += -sx;
+    tri[13] += Jxy - Pxy;
+    tri[14] += Jyy + Pxx + Pzz;
+    tri[15] += -sy;
+    tri[16] += sx;
     tri[17] += 0;
-    tri[18] += Jxz - cx*rc_c0;
-    tri[19] += Jyz - cy*rc_c0;
-    tri[20] += Jzz + m*(rc_c2 + rc_c5);
-    rhs[0] += m*rc_c8;
-    rhs[1] += m*rc_c10;
-    rhs[2] += m*rc_c11;
-    rhs[3] += -rc_c0*rc_c10 + rc_c1*rc_c11 + rc_c12*wz - rc_c13*wy;
-    rhs[4] += cz*m*rc_c8 - rc_c11*rc_c4 + rc_c13*wx - rc_c14*wz;
-    rhs[5] += -rc_c1*rc_c8 + rc_c10*rc_c4 - rc_c12*wx + rc_c14*wy;
+    tri[18] += Jxz - Pxz;
+    tri[19] += Jyz - Pyz;
+    tri[20] += Jzz + Pxx + Pyy;
+    rhs[0] += M*rt_c3 + rt_c0*sdy - rt_c1*wy + rt_c2*wz - rt_c4*wy - sddx;
+    rhs[1] += M*rt_c5 - rt_c0*sdx + rt_c1*wx + rt_c4*wx - rt_c6*wz - sddy;
+    rhs[2] += M*rt_c9 - rt_c2*wx + rt_c6*wy + rt_c7*sdx - rt_c8*sdy - sddz;
+    rhs[3] += N00*rt_c8 + N01*rt_c7 + N02*rt_c0 - Tx - rt_c10*rt_c8 + rt_c11*wy + rt_c12*wz - rt_c13*wy - rt_c14*wz - rt_c5*sz + rt_c9*sy;
+    rhs[4] += N10*rt_c8 + N11*rt_c7 + N12*rt_c0 - Ty - rt_c10*rt_c7 - rt_c11*wx + rt_c13*wx + rt_c15*wz - rt_c16*wz + rt_c3*sz - rt_c9*sx;
+    rhs[5] += N20*rt_c8 + N21*rt_c7 + N22*rt_c0 - Tz - rt_c0*rt_c10 - rt_c12*wx + rt_c14*wx - rt_c15*wy + rt_c16*wy - rt_c3*sy + rt_c5*sx;
 }
 
 /* Kernel rigid_out (generator/bodies.py): the same code for every vehicle. */
@@ -1760,6 +1838,28 @@ static void mode_inputs(int m, const double *x, const double *u, const double *p
     }
 }
 
+/*
+ * All rigid bodies (dry body, every tank's nonsloshing liquid) rotate with F_S: their Kane
+ * terms follow from a few moments, summed body by body (k_rigid_sum) and turned into the hub
+ * block and forcing once (k_rigid_tot). in[0..8] must hold the head already.
+ */
+static void rigid_bodies(const double *p, const double *head, double *in, double *tri,
+                         double *rhs)
+{
+    double mom[9 + 34] = {0.0};  /* head, then the moments */
+    int i, k;
+    dry_inputs(p, in);
+    k_rigid_sum(in, mom + 9);
+    for (k = 0; k < NT; ++k) {
+        tank_inputs(TANKS + k, p, in);
+        k_rigid_sum(in, mom + 9);
+    }
+    for (i = 0; i < 9; ++i) {
+        mom[i] = head[i];
+    }
+    k_rigid_tot(mom, tri, rhs);
+}
+
 static const int TRI_I[21] = {
 0, 1, 1, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 4, 5, 5, 5, 5, 5, 5
 };
@@ -1776,7 +1876,7 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
 {
     double hub[19], head[9], in[32], out[45], tri[21] = {0.0};
     double *fh = blk + OFF_FH;
-    int i, k, m;
+    int i, m;
     hub_terms(x, u, hub, head);
     for (i = 0; i < 7; ++i) {
         blk[OFF_KIN + i] = hub[i];
@@ -1787,12 +1887,7 @@ static void blocks(const double *x, const double *u, const double *p, double *bl
     for (i = 0; i < 9; ++i) {
         in[i] = head[i];
     }
-    dry_inputs(p, in);
-    k_rigid(in, tri, fh);
-    for (k = 0; k < NT; ++k) {
-        tank_inputs(TANKS + k, p, in);
-        k_rigid(in, tri, fh);
-    }
+    rigid_bodies(p, head, in, tri, fh);
     for (m = 0; m < NM; ++m) {
         mode_inputs(m, x, u, p, in);
         k_pend(in, out);
@@ -1874,12 +1969,7 @@ static int speeds_dot(const double *x, const double *u, const double *p, double 
     for (i = 0; i < 9; ++i) {
         in[i] = head[i];
     }
-    dry_inputs(p, in);
-    k_rigid(in, tri, r);
-    for (k = 0; k < NT; ++k) {
-        tank_inputs(TANKS + k, p, in);
-        k_rigid(in, tri, r);
-    }
+    rigid_bodies(p, head, in, tri, r);
     for (m = 0; m < NM; ++m) {
         mode_inputs(m, x, u, p, in);
         k_pend_red(in, tri, r, keep[m], chk);
