@@ -967,6 +967,10 @@ def add_campaign_parser(sub) -> None:
 
 
 def cmd_campaign(args) -> int:
+    import signal
+
+    # Ctrl-C must reach us even when the parent left SIGINT ignored (inherited disposition)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     wall = time.perf_counter()
     try:
         oc = run_campaign(args.campaign, args.out, args.workers, args.scheduler,
