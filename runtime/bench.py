@@ -101,11 +101,15 @@ int main(void) {{
 """
 
 
-def _compile_run(sources: list[Path], include: Path, out: Path) -> list[str]:
+def _compile_run(sources: list[Path], include: Path, out: Path, runs: int = 3) -> list[str]:
+    """Compile and run `runs` times (separate processes land on differently loaded CPUs);
+    the output of the fastest run (first field)."""
     cc = os.environ.get("CC", "cc")
     subprocess.run([cc, *FLAGS, f"-I{include}", *map(str, sources), "-o", str(out), "-lm"],
                    check=True, capture_output=True, text=True)
-    return subprocess.run([str(out)], capture_output=True, text=True, check=True).stdout.split()
+    outs = [subprocess.run([str(out)], capture_output=True, text=True, check=True).stdout.split()
+            for _ in range(runs)]
+    return min(outs, key=lambda o: float(o[0]))
 
 
 def _nums(values) -> str:
