@@ -226,11 +226,10 @@ def cmd_casestudy(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m runtime.casestudy")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_casestudy_parser(sub)
-    args = parser.parse_args(["casestudy", *(argv if argv is not None else sys.argv[1:])])
-    return args.func(args)
+    """`python -m runtime.casestudy CASE …` = `python -m runtime casestudy CASE …`."""
+    from runtime.cli import main as runtime_main
+
+    return runtime_main(["casestudy", *(argv if argv is not None else sys.argv[1:])])
 
 
 if __name__ == "__main__":

@@ -94,6 +94,15 @@ def _signal(node: Map, key: str, base: Path) -> Signal:
     return constant(node.vec3(key))
 
 
+def _number_map(node: Map, key: str, what: str) -> dict[str, float]:
+    """A mapping of names to numbers >= 0 (damping per mode, loads per tank)."""
+    raw = node.get(key)
+    if not isinstance(raw, dict):
+        node.fail(key, raw, f"a mapping of {what}")
+    sub = Map(node.file, node.field(key), raw, tuple(raw))
+    return {k: sub.number(k, nonnegative=True) for k in raw}
+
+
 def _python_callable(node: Map, key: str, ref: str, base: Path) -> Callable:
     mod_name, _, fn_name = ref.partition(":")
     if not mod_name or not fn_name:
@@ -149,31 +158,19 @@ def scenario_from_document(raw, path: str | Path) -> Scenario:
             if rn.get("default") is not None:
                 sc.ratio_default = rn.number("default", nonnegative=True)
             if rn.get("modes") is not None:
-                raw = rn.get("modes")
-                if not isinstance(raw, dict):
-                    rn.fail("modes", raw, "a mapping of mode tag to damping ratio")
-                mm = Map(file, rn.field("modes"), raw, tuple(raw))
-                sc.ratio = {k: mm.number(k, nonnegative=True) for k in raw}
+                sc.ratio = _number_map(rn, "modes", "mode tag to damping ratio")
         elif ratio is not None:
             sc.ratio_default = damp.number("ratio", nonnegative=True)
-        modes = damp.get("modes")
-        if modes is not None:
-            if not isinstance(modes, dict):
-                damp.fail("modes", modes, "a mapping of mode tag (<tank>_<i>) to C_theta")
-            mm = Map(file, damp.field("modes"), modes, tuple(modes))
-            sc.damping = {k: mm.number(k, nonnegative=True) for k in modes}
+        if damp.get("modes") is not None:
+            sc.damping = _number_map(damp, "modes", "mode tag (<tank>_<i>) to C_theta")
 
     _laws(doc, sc)
     _propulsion(doc, sc, base)
     ini = doc.mapping("initial", _INITIAL)
     if ini is not None:
         sc.initial = _initial(ini)
-        raw = ini.get("liquid_mass")
-        if raw is not None:
-            if not isinstance(raw, dict):
-                ini.fail("liquid_mass", raw, "a mapping of tank name to liquid mass [kg]")
-            lm = Map(file, ini.field("liquid_mass"), raw, tuple(raw))
-            sc.loads = {k: lm.number(k, nonnegative=True) for k in raw}
+        if ini.get("liquid_mass") is not None:
+            sc.loads = _number_map(ini, "liquid_mass", "tank name to liquid mass [kg]")
     out = doc.mapping("output", _OUTPUT)
     if out is not None:
         for key in _OUTPUT:
