@@ -96,8 +96,8 @@ def summarize(pair: dict) -> dict:
 
 
 def format_summary(s: dict) -> str:
-    title = s.get("description", "ALINA-like powered descent")[:46]
-    lines = [f"{title:<48} {'slosh model':>12} {'rigid body':>12}"]
+    lines = [s.get("description", "ALINA-like powered descent"),
+             f"{'':<48} {'slosh model':>12} {'rigid body':>12}"]
     rows = [
         ("touchdown time [s]", lambda d: d["touchdown"]["time_s"], "{:.1f}"),
         ("touchdown position error [m]", lambda d: d["touchdown"]["position_error_m"], "{:.2f}"),
