@@ -87,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     from runtime.casestudy import add_casestudy_parser
 
     add_casestudy_parser(sub)
+    from runtime.freqmap import add_freqmap_parser
+
+    add_freqmap_parser(sub)
     b = sub.add_parser("bench", help="benchmarks with same-run baselines (make bench)")
     b.set_defaults(func=lambda args: __import__("runtime.bench", fromlist=["main"]).main())
     return parser
