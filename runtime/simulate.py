@@ -103,6 +103,10 @@ class Simulation:
             com_override=sc.com_override,
             angle_bound_deg=sc.angle_bound_deg,
             a_low=sc.low_accel,
+            tank_frames={t.name: (np.array(t.position, dtype=float),
+                                  np.array(t.dcm_ST, dtype=float)) for t in self.spec.tanks},
+            i_specific_force=tuple(m.index("y", f"f_S_{c}") for c in "xyz"),
+            i_angular_accel=tuple(m.index("y", f"domega_S_{c}") for c in "xyz"),
         )
         self.laws.bind_params(m)
         self.commands = Commands(dict(sc.throttle), dict(sc.tvc),

@@ -105,12 +105,19 @@ class SloshLaws:
     com_override: dict[str, float] = field(default_factory=dict)  # tank -> liquid CoM height
     angle_bound_deg: float = DEFAULT_ANGLE_BOUND_DEG
     a_low: float = 0.05  # m/s^2: below this, unsuppressed slosh is outside the model's validity
+    # tank -> (r_TS_S, C_ST) and the y indices of f_S and domega_S: with them, a suppressed
+    # pendulum also gets the hinge torque that holds it at neutral against the tank's lateral
+    # specific force (else only the spring does, off neutral by ~a_lat/(l omega_s^2))
+    tank_frames: dict = field(default_factory=dict)
+    i_specific_force: tuple[int, int, int] | None = None
+    i_angular_accel: tuple[int, int, int] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.modes)
         self.c_theta = np.zeros(n)
         self.k_sup = np.zeros(n)
         self.c_sup = np.zeros(n)
+        self.tau_hold = np.zeros(2 * n)  # per angle, N m, held over the step
         tanks = sorted({m.tank for m in self.modes})
         self.suppressed: dict[str, bool] = dict.fromkeys(tanks, False)
         self.events: list[tuple[float, str, str]] = []  # (t, tank, "suppress"|"release")
@@ -127,6 +134,7 @@ class SloshLaws:
         x = self._suppression(t, x, a_x, empty)
         self.monitor.record_step(t, self.step, x, self.modes, self.suppressed, a_x, self.a_low)
         omega_s = SUPPRESS_OMEGA_H / self.step
+        self.tau_hold[:] = 0.0
         for j, m in enumerate(self.modes):
             mass, length = p[m.i_m], p[m.i_l]
             J = mass * length * length
@@ -134,6 +142,7 @@ class SloshLaws:
                 self.c_theta[j] = 0.0
                 self.k_sup[j] = J * omega_s**2
                 self.c_sup[j] = 2.0 * J * omega_s
+                self.tau_hold[2 * j: 2 * j + 2] = self._hold(m, mass, length, p[m.i_h], x, y)
             else:
                 self.k_sup[j] = 0.0
                 self.c_sup[j] = 0.0
@@ -142,6 +151,22 @@ class SloshLaws:
                     + self.c_fixed[j]
                 )
         return x
+
+    def _hold(self, m: ModeIndex, mass: float, length: float, hinge: float, x: np.ndarray,
+              y: np.ndarray) -> tuple[float, float]:
+        """Hinge torques that keep a bob at neutral (rod along -x_T) moving with the tank:
+        tau = m f_b . dr/dtheta with f_b the specific force at the neutral bob point (rigid
+        with F_S: f_S + domega x r + omega x (omega x r)), dr/dtheta_y = l z_T and
+        dr/dtheta_z = -l y_T (docs/conventions.md). From the step start, held over the step."""
+        frame = self.tank_frames.get(m.tank)
+        if frame is None or self.i_specific_force is None or self.i_angular_accel is None:
+            return 0.0, 0.0
+        r_T, C_ST = frame
+        r = r_T + (hinge - length) * C_ST[:, 0]
+        w = x[10:13]
+        f = (y[list(self.i_specific_force)] + np.cross(y[list(self.i_angular_accel)], r)
+             + np.cross(w, np.cross(w, r)))
+        return mass * length * float(f @ C_ST[:, 2]), -mass * length * float(f @ C_ST[:, 1])
 
     def torques(self, x: np.ndarray, u: np.ndarray) -> None:
         """Write the hinge torques for state x into u (every stage)."""
@@ -153,7 +178,7 @@ class SloshLaws:
                                     for name in ("i_theta", "i_rate", "i_tau"))
         i_th, i_rate, i_tau = self._angle_idx
         c = np.repeat(self.c_theta + self.c_sup, 2)
-        u[i_tau] = -c * x[i_rate] - np.repeat(self.k_sup, 2) * x[i_th]
+        u[i_tau] = -c * x[i_rate] - np.repeat(self.k_sup, 2) * x[i_th] + self.tau_hold
 
     def adjust_params(self, p: np.ndarray, tank_liquid: dict[str, float] | None = None
                       ) -> np.ndarray:

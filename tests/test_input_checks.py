@@ -111,3 +111,29 @@ def test_suppression_window_starts_on_its_step(make_sim) -> None:
     theta = res.channel("theta_y_U_1")
     k = int(np.searchsorted(res.time, 4.0 - 1e-9))  # the sample at 4.0 s, before the release
     assert abs(theta[k]) < 1e-4 and theta[k + 1] == pytest.approx(0.05, rel=1e-2)
+
+
+def _held_run(make_sim, hold: bool):
+    from runtime.scenario import constant
+
+    sim = make_sim(fed_vehicle(), duration=3.0, step=0.01, throttle={"main": 1.0},
+                   ratio_default=0.01, force_S=constant([0.0, 500.0, -300.0]),
+                   torque_S=constant([0.0, 0.0, 0.0]),
+                   initial={"omega_SN_S_y": np.radians(4.0), "omega_SN_S_x": np.radians(2.0)},
+                   windows=[SuppressionWindow(("*",), 0.0, 100.0)])
+    if not hold:
+        sim.laws.tank_frames = {}
+    res = sim.run()
+    ch = res.channels()
+    late = res.time > 1.0  # after the settling time
+    return max(float(np.max(np.abs(ch[n][late]))) for n in ch
+               if n.startswith(("theta_y_", "theta_z_")))
+
+
+def test_suppression_holds_neutral_under_lateral_load(make_sim) -> None:
+    """Lateral force, torque and body rates load the suppressed pendula sideways: the hold
+    torque keeps them within 0.01 deg of neutral; the spring alone does not."""
+    held = _held_run(make_sim, hold=True)
+    spring_only = _held_run(make_sim, hold=False)
+    assert held < np.radians(0.01), np.degrees(held)
+    assert spring_only > 5 * held and spring_only > np.radians(0.01), np.degrees(spring_only)
