@@ -21,10 +21,10 @@ TOL_VERTICAL = 2.0  # m/s
 TOL_LATERAL = 1.0  # m/s
 BOUND_DEG = 15.0  # validity bound of the pendulum model
 NEUTRAL_DEG = 0.01  # "at neutral" while suppressed (landing case: calm hub)
-# Full flight: the runtime's suppression is a stiff hinge spring-damper (slosh_laws,
-# omega_s = 0.5/h), so a lateral specific force (aerodynamic normal force, RCS, the fin-held
-# swing to engine first at up to 40 deg/s) leaves a quasi-static deflection of 0.1-0.9 deg.
-NEUTRAL_FLIGHT_DEG = 1.5
+# Full flight: the suppression spring plus the hold torque against the lateral specific force
+# (aerodynamic normal force, RCS, the fin-held swing to engine first at up to 40 deg/s) keeps
+# the pendula within 0.013 deg (LOX); the spring alone left 0.1-0.9 deg.
+NEUTRAL_FLIGHT_DEG = 0.05
 MOVING_DEG = 0.05  # clearly moving again after a release
 
 
