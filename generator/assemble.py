@@ -119,6 +119,12 @@ def _rigid_bodies(pl: dict, p, head: list, call: Call, zero) -> list:
     return list(call("rigid_tot", head + mom))
 
 
+def _add(acc: list, vals, off: int = 0) -> None:
+    """acc[k] += vals[off + k], in place (kernel outputs summed body by body)."""
+    for k in range(len(acc)):
+        acc[k] = acc[k] + vals[off + k]
+
+
 def blocks(pl: dict, x, u, p, call: Call, zero=0.0) -> Blocks:
     """Mass-matrix blocks, forcing and kinematics, summed body by body."""
     v, w, _gN, kin, g, _C = _hub(x, u, call)
@@ -126,21 +132,17 @@ def blocks(pl: dict, x, u, p, call: Call, zero=0.0) -> Blocks:
     tri = [zero] * 21
     f_h = [u[k] for k in range(6)]  # external force at the F_S origin, torque about it
 
-    def add(acc, vals, off=0):
-        for k in range(len(acc)):
-            acc[k] = acc[k] + vals[off + k]
-
     rc = _rigid_bodies(pl, p, head, call, zero)
-    add(tri, rc)
-    add(f_h, rc, 21)
+    _add(tri, rc)
+    _add(f_h, rc, 21)
     B, D, f_p = [], [], []
     for j, md in enumerate(pl["modes"]):
         inp, _r, _rd = _mode_inputs(pl, j, md, x, u, p, head, call)
         pc = call("pend", inp)
-        add(tri, pc)
+        _add(tri, pc)
         B.append([[pc[21 + 2 * i], pc[22 + 2 * i]] for i in range(6)])
         D.append([[pc[33], pc[34]], [pc[35], pc[36]]])
-        add(f_h, pc, 37)
+        _add(f_h, pc, 37)
         f_p.append([pc[43], pc[44]])
     A = [[zero] * 6 for _ in range(6)]
     for k, (i, jj) in enumerate(TRI):
@@ -158,19 +160,15 @@ def xdot(pl: dict, x, u, p, call: Call, sqrt: Callable, zero=0.0) -> tuple[list,
     tri = [zero] * 21
     rhs = [u[k] for k in range(6)]
 
-    def add(acc, vals, off=0):
-        for k in range(len(acc)):
-            acc[k] = acc[k] + vals[off + k]
-
     rc = _rigid_bodies(pl, p, head, call, zero)
-    add(tri, rc)
-    add(rhs, rc, 21)
+    _add(tri, rc)
+    _add(rhs, rc, 21)
     keep = []
     for j, md in enumerate(pl["modes"]):
         inp, _r, _rd = _mode_inputs(pl, j, md, x, u, p, head, call)
         pr = call("pend_red", inp)
-        add(tri, pr)
-        add(rhs, pr, 21)
+        _add(tri, pr)
+        _add(rhs, pr, 21)
         keep.append([pr[27 + k] for k in range(14)])  # K, k0
     A = [[zero] * 6 for _ in range(6)]
     for k, (i, jj) in enumerate(TRI):
@@ -193,18 +191,13 @@ def outputs(pl: dict, x, u, p, udot: Sequence, call: Call, zero=0.0) -> list:
     v, w, gN, _kin, g, C = _hub(x, u, call)
     head = v + w + g
     sums = [zero] * 11
-
-    def add(vals):
-        for k in range(11):
-            sums[k] = sums[k] + vals[k]
-
-    add(call("rigid_out", _dry_inputs(p, head)))
+    _add(sums, call("rigid_out", _dry_inputs(p, head)))
     for tk in pl["tanks"]:
-        add(call("rigid_out", _fixed_liquid_inputs(tk, p, head, zero)))
+        _add(sums, call("rigid_out", _fixed_liquid_inputs(tk, p, head, zero)))
     bobs = []
     for j, md in enumerate(pl["modes"]):
         inp, r, rd = _mode_inputs(pl, j, md, x, u, p, head, call)
-        add(call("pend_out", inp))
+        _add(sums, call("pend_out", inp))
         bobs.append([x[13 + 2 * j], x[14 + 2 * j]] + r + rd)
     y = list(call("out_hub", sums + [x[0], x[1], x[2]] + v + w + gN + g + C
                   + [udot[k] for k in range(6)]))
