@@ -15,7 +15,7 @@
 # Disturbance: a lateral body rate of 2 deg/s about y_S, and initial pendulum angles on two
 # mode-1 pendula (BOT1_1 tilted 5 deg about y_T, BFT2_1 tilted 3 deg about z_A).
 # Mode tags are <tank>_<i>: UOT1, BOT1, UOT2, BOT2 (MON-3), UFT1, BFT1, UFT2, BFT2 (MMH),
-# i = 1..3 (HeT, OxAux, FuAux have no modes).
+# i = 1..3 (HE, MONS, MMHS have no modes).
 #
 # Hinge damping C = 2*gamma*m*l^2*sqrt(a/l), gamma = 0.005 (0.5 % of critical for an isolated
 # pendulum), a = 1.878 m/s^2. For mode 1, l = 0.3423947 m, sqrt(a/l) = 2.342 rad/s:
@@ -27,6 +27,9 @@
 # mode-1 default: their bobs are so light (m*l^2 = 3.7e-4 kg m^2 for MMH mode 3) that
 # C = 0.2977 would damp them at C/(m*l^2) ~ 800 1/s, far beyond the stability limit of RK4
 # with a 0.01 s step (about 2.8/h = 280 1/s), and the run would blow up.
+# These constant coefficients add to the vehicle's own damping law: its spherical tanks have
+# no damping_ratio, so the runtime also applies the smooth-wall Mikishev-Dorozhkin correlation
+# at the live fill and a_x (docs/scenario-file.md, damping).
 #
 # Run: python -m runtime simulate scenarios/alina_like_coast.yaml
 # Schema: docs/scenario-file.md. Paths are relative to this file.
