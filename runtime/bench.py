@@ -20,7 +20,6 @@ independent calls (throughput) and chained ones (latency). Results go to results
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -34,6 +33,7 @@ import yaml
 
 from generator.build import KERNEL_CACHE, ROOT, build
 from runtime.model import load_model
+from runtime.results import write_json
 
 FLAGS = ["-std=c99", "-O2"]  # the optimisation level runtime/model.py compiles with
 BASELINE_MAX_K = 8  # the reference derivation grows fast; beyond this it takes minutes
@@ -338,11 +338,7 @@ def main() -> int:
                          f"{row['baseline_c_bytes'] / 1e3:7.1f} kB  "
                          f"{row['baseline_xdot_us']:7.3f} us")
             print(line, flush=True)
-    dest = ROOT / "results" / "bench.json"
-    dest.parent.mkdir(exist_ok=True)
-    tmp_dest = dest.with_suffix(".json.tmp")
-    tmp_dest.write_text(json.dumps(out, indent=2) + "\n")
-    os.replace(tmp_dest, dest)
+    dest = write_json(ROOT / "results" / "bench.json", out)
     print(f"wrote {dest}")
     return 0
 

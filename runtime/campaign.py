@@ -39,6 +39,7 @@ import yaml
 from generator.schema import InputError, Map, number, read_document, show
 from generator.spec import VehicleSpec
 from runtime.frames import C_NS
+from runtime.results import save_figure, write_bytes
 
 DISTRIBUTIONS = ("normal", "uniform", "truncated_normal")
 APPLY = ("value", "add", "scale")
@@ -595,12 +596,6 @@ def generic_metrics(res, tank_names: Iterable[str]) -> dict[str, Any]:
 # The output folder: run files (atomic), merge, summary, plots
 
 
-def _atomic_bytes(path: Path, data: bytes) -> None:
-    from runtime.results import _atomic
-
-    _atomic(path, lambda f: f.write(data), text=False)
-
-
 class Store:
     """OUT/campaign.json (fingerprint), OUT/runs/run_NNNNNN.json (+ OUT/series/….npz)."""
 
@@ -622,7 +617,7 @@ class Store:
             meta = {"fingerprint": plan.fingerprint, "campaign": plan.file,
                     "scenario": str(plan.scenario_path), "seed": plan.seed,
                     "dispersions": list(plan.columns)}
-            _atomic_bytes(stamp, (json.dumps(meta, indent=1) + "\n").encode())
+            write_bytes(stamp, (json.dumps(meta, indent=1) + "\n").encode())
         self.runs_dir.mkdir(parents=True, exist_ok=True)
         self.series_dir.mkdir(parents=True, exist_ok=True)
 
@@ -645,9 +640,9 @@ class Store:
         if rec.series is not None:
             buf = io.BytesIO()
             np.savez(buf, names=np.array(list(rec.series)), **rec.series)
-            _atomic_bytes(self.series_dir / (RUN_FILE.format(rec.index) + ".npz"),
+            write_bytes(self.series_dir / (RUN_FILE.format(rec.index) + ".npz"),
                           buf.getvalue())
-        _atomic_bytes(self.run_file(rec.index),
+        write_bytes(self.run_file(rec.index),
                       (json.dumps(rec.row, allow_nan=True) + "\n").encode())
 
     def rows(self) -> list[dict[str, Any]]:
@@ -680,7 +675,7 @@ def write_table(rows: list[dict[str, Any]], path: Path, plan: Plan) -> Path:
     table = pa.table({n: _column([r.get(n) for r in rows]) for n in names})
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
-    _atomic_bytes(path, sink.getvalue().to_pybytes())
+    write_bytes(path, sink.getvalue().to_pybytes())
     return path
 
 
@@ -755,7 +750,7 @@ def plot(rows: list[dict[str, Any]], plan: Plan, folder: Path) -> list[Path]:
             ax.set_visible(False)
         fig.suptitle(f"{Path(plan.file).name}: inputs vs {metric} ({len(ok)} runs)")
         fig.tight_layout()
-        written.append(_save(fig, folder / f"scatter_{_safe(metric)}.png"))
+        written.append(save_figure(fig, folder / f"scatter_{_safe(metric)}.png"))
     names = list(plan.columns) + ([metric] if have_metric else [])
     if ok and names:
         cols = min(len(names), 3)
@@ -767,22 +762,12 @@ def plot(rows: list[dict[str, Any]], plan: Plan, folder: Path) -> list[Path]:
         for ax in list(axes.flat)[len(names):]:
             ax.set_visible(False)
         fig.tight_layout()
-        written.append(_save(fig, folder / "histograms.png"))
+        written.append(save_figure(fig, folder / "histograms.png"))
     return written
 
 
 def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
-
-
-def _save(fig, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    _atomic_bytes(path, buf.getvalue())
-    return path
 
 
 # --------------------------------------------------------------------------------------------
@@ -929,7 +914,7 @@ def run_campaign(campaign: str | Path | Plan, out: str | Path | None = None, wor
         rows = store.rows()
         table = write_table(rows, out_dir / "results.parquet", plan)
         summary = summarize(rows, plan)
-        _atomic_bytes(out_dir / "summary.json",
+        write_bytes(out_dir / "summary.json",
                       (json.dumps(summary, indent=1, allow_nan=True) + "\n").encode())
     files = [table, out_dir / "summary.json"]
     if plots:

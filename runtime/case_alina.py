@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime.casestudy import ROOT, run_pair, write_json
+from runtime.casestudy import ROOT, run_pair
 from runtime.frames import C_NS
+from runtime.results import save_figure, write_json
 
 SCENARIO = ROOT / "scenarios" / "alina_descent.yaml"
 BOTTOM = ("BOT1", "BOT2", "BFT1", "BFT2")  # the tanks of the paper's Figure 20
@@ -161,7 +162,7 @@ def figures(pair: dict, out_dir: Path) -> list[Path]:
     ax2.set_title("modes 1-3 of BOT1 (o) and BFT1 (s)")
     ax2.grid(alpha=0.3)
     fig.tight_layout()
-    paths.append(_save(fig, out_dir / "fig18_acceleration_frequencies.png"))
+    paths.append(save_figure(fig, out_dir / "fig18_acceleration_frequencies.png"))
 
     # Figure 19: position error against the plan, slosh vs rigid
     fig, ax = plt.subplots(figsize=(8, 4.2))
@@ -175,7 +176,7 @@ def figures(pair: dict, out_dir: Path) -> list[Path]:
     ax.grid(alpha=0.3, which="both")
     ax.legend()
     fig.tight_layout()
-    paths.append(_save(fig, out_dir / "fig19_position_error.png"))
+    paths.append(save_figure(fig, out_dir / "fig19_position_error.png"))
 
     # Figure 20: pendulum angles of the bottom tanks (mode 1)
     fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
@@ -190,7 +191,7 @@ def figures(pair: dict, out_dir: Path) -> list[Path]:
     for ax in axes[1]:
         ax.set_xlabel("time [s]")
     fig.tight_layout()
-    paths.append(_save(fig, out_dir / "fig20_pendulum_angles.png"))
+    paths.append(save_figure(fig, out_dir / "fig20_pendulum_angles.png"))
 
     # trajectory and actuators, slosh vs rigid
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5))
@@ -213,21 +214,8 @@ def figures(pair: dict, out_dir: Path) -> list[Path]:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    paths.append(_save(fig, out_dir / "trajectory_actuators.png"))
+    paths.append(save_figure(fig, out_dir / "trajectory_actuators.png"))
     return paths
-
-
-def _save(fig, path: Path) -> Path:
-    """Atomic figure write (temporary file + rename)."""
-    import os
-
-    import matplotlib.pyplot as plt
-
-    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ docs/case-study-callisto.md. `python -m runtime.case_callisto [OUT]` writes resu
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -21,6 +20,7 @@ import numpy as np
 
 from runtime.casestudy import ROOT, rigid_variant
 from runtime.frames import C_NS
+from runtime.results import save_figure, write_json
 
 SCENARIO = ROOT / "scenarios" / "callisto_rtls.yaml"
 VEHICLE = ROOT / "vehicles" / "callisto_like.yaml"
@@ -130,7 +130,7 @@ def run(out_dir: Path, progress=None) -> dict:
     paths = figures(slosh, rigid, out_dir)
     summ = summary(slosh, rigid)
     summ["figures"] = [str(p) for p in paths]
-    (out_dir / "summary.json").write_text(json.dumps(summ, indent=1) + "\n")
+    write_json(out_dir / "summary.json", summ)
     return summ
 
 
@@ -267,8 +267,7 @@ def figures(slosh, rigid, out_dir: Path) -> list[Path]:
     fig.suptitle("CALLISTO-like RTLS: pendulum angles (cf. paper Fig. 21)")
     fig.tight_layout()
     paths.append(out_dir / "fig21_pendulum_angles.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    save_figure(fig, paths[-1], dpi=120)
 
     a, b = trajectory(slosh), trajectory(rigid)
     fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
@@ -291,8 +290,7 @@ def figures(slosh, rigid, out_dir: Path) -> list[Path]:
     fig.suptitle("CALLISTO-like RTLS: flight profile, slosh vs rigid")
     fig.tight_layout()
     paths.append(out_dir / "callisto_profiles.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    save_figure(fig, paths[-1], dpi=120)
 
     n = min(len(a["t"]), len(b["t"]))
     fig, ax = plt.subplots(figsize=(9, 3.5))
@@ -302,8 +300,7 @@ def figures(slosh, rigid, out_dir: Path) -> list[Path]:
     ax.grid(alpha=0.3)
     fig.tight_layout()
     paths.append(out_dir / "callisto_position_difference.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    save_figure(fig, paths[-1], dpi=120)
     return paths
 
 

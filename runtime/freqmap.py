@@ -20,6 +20,7 @@ import numpy as np
 
 from generator import propellant as gp
 from generator.schema import InputError
+from runtime.results import save_figure, write_atomic
 
 COLUMNS = ("tank", "mode", "fill", "liquid_mass_kg", "accel_m_s2", "length_m", "freq_hz")
 
@@ -51,22 +52,18 @@ def frequency_map(spec, fills: int = 40, accels=(1.0, 2.0, 3.0)) -> list[dict]:
 
 
 def write_csv(rows: list[dict], path: Path) -> Path:
-    from runtime.results import _atomic
-
     def write(f):
         f.write(",".join(COLUMNS) + "\n")
         for r in rows:
             f.write(",".join(str(r[c]) if isinstance(r[c], str) else repr(r[c])
                              for c in COLUMNS) + "\n")
 
-    return _atomic(Path(path), write, text=True)
+    return write_atomic(path, write, text=True)
 
 
 def plot(rows: list[dict], path: Path, title: str = "") -> Path:
     """Left: f against fill, one line per tank, mode and acceleration; right: f against a,
     coloured by fill (Figure 18)."""
-    import os
-
     import matplotlib
 
     matplotlib.use("Agg")
@@ -97,13 +94,7 @@ def plot(rows: list[dict], path: Path, title: str = "") -> Path:
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
+    return save_figure(fig, path)
 
 
 def _accels(text: str) -> list[float]:

@@ -63,9 +63,7 @@ import argparse
 import fnmatch
 import json
 import math
-import os
 import sys
-import tempfile
 import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -74,6 +72,7 @@ from pathlib import Path
 import numpy as np
 
 from runtime.frames import C_NS
+from runtime.results import write_atomic
 
 FORMAT = "slosh-linear-model"
 FORMAT_VERSION = 1
@@ -433,21 +432,6 @@ def _names_list(a) -> list[str]:
     return out
 
 
-def _atomic(path: str | Path, write: Callable, mode: str = "wb") -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 @dataclass
 class LinearModel:
     """d(dx)/dt = dx_op + A dx + B du,  y = y_op + C dx + D du (see the module docstring).
@@ -517,7 +501,7 @@ class LinearModel:
             d[k] = _cell(v)
         d["metadata_json"] = json.dumps(self.metadata)
         d["format"] = f"{FORMAT} {FORMAT_VERSION}"
-        return _atomic(path, lambda f: savemat(f, d, oned_as="column"))
+        return write_atomic(path, lambda f: savemat(f, d, oned_as="column"))
 
     @classmethod
     def load_mat(cls, path: str | Path) -> LinearModel:
@@ -535,7 +519,7 @@ class LinearModel:
             d[k] = np.array(list(v), dtype=str)
         d["metadata_json"] = np.array(json.dumps(self.metadata))
         d["format"] = np.array(f"{FORMAT} {FORMAT_VERSION}")
-        return _atomic(path, lambda f: np.savez(f, **d))
+        return write_atomic(path, lambda f: np.savez(f, **d))
 
     @classmethod
     def load_npz(cls, path: str | Path) -> LinearModel:
@@ -552,7 +536,7 @@ class LinearModel:
         d.update(self._names())
         d["metadata"] = self.metadata
         text = json.dumps(d, indent=1) + "\n"
-        return _atomic(path, lambda f: f.write(text), mode="w")
+        return write_atomic(path, lambda f: f.write(text), text=True)
 
     @classmethod
     def load_json(cls, path: str | Path) -> LinearModel:
@@ -896,14 +880,14 @@ def write_schedule(lins: Sequence[LinearModel], path: str | Path, model=None,
         np.savez(f, grid=grid, metadata_json=np.array(md_json), **stack,
                  **{k: np.array(list(v), dtype=str) for k, v in names.items()})
 
-    written["npz"] = _atomic(base.with_name(base.name + ".npz"), w_npz)
+    written["npz"] = write_atomic(base.with_name(base.name + ".npz"), w_npz)
 
     from scipy.io import savemat
 
     mat = {k: np.moveaxis(v, 0, -1) for k, v in stack.items()}  # A(:,:,k), x_op(:,k)
     mat.update({k: _cell(v) for k, v in names.items()})
     mat.update(grid=grid.reshape(1, -1), metadata_json=md_json)
-    written["mat"] = _atomic(base.with_name(base.name + ".mat"),
+    written["mat"] = write_atomic(base.with_name(base.name + ".mat"),
                              lambda f: savemat(f, mat, oned_as="row"))
     if plot and model is not None:
         written["png"] = plot_schedule(lins, model, base.with_name(base.name + "_slosh.png"))
@@ -952,7 +936,7 @@ def plot_schedule(lins: Sequence[LinearModel], model, path: str | Path) -> Path:
         ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
     try:
-        return _atomic(path, lambda f: fig.savefig(f, format="png", dpi=120))
+        return write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=120))
     finally:
         plt.close(fig)
 

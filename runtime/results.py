@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -76,7 +77,7 @@ class Results:
             for row in data:
                 w.writerow([repr(float(v)) for v in row])
 
-        return _atomic(Path(path), write, text=True)
+        return write_atomic(path, write, text=True)
 
     def write_npz(self, path: str | Path) -> Path:
         ch = self.channels()
@@ -84,11 +85,12 @@ class Results:
         def write(f):
             np.savez(f, names=np.array(list(ch)), vehicle=np.array(self.vehicle), **ch)
 
-        return _atomic(Path(path), write, text=False)
+        return write_atomic(path, write)
 
 
-def _atomic(path: Path, writer, text: bool) -> Path:
+def write_atomic(path: str | Path, writer, text: bool = False) -> Path:
     """Write through a temporary file in the same folder, then rename (no half-written file)."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
@@ -104,6 +106,28 @@ def _atomic(path: Path, writer, text: bool) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    return write_atomic(path, lambda f: f.write(data))
+
+
+def write_json(path: str | Path, data) -> Path:
+    """Atomic JSON (NaN allowed; numpy scalars as floats)."""
+    return write_atomic(path, lambda f: f.write(
+        json.dumps(data, indent=2, sort_keys=True, default=float) + "\n"), text=True)
+
+
+def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
+    """A matplotlib figure as PNG, atomically; the figure is closed."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    return write_bytes(path, buf.getvalue())
 
 
 def load_npz(path: str | Path) -> dict[str, np.ndarray]:
