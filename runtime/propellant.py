@@ -75,10 +75,8 @@ class MCI:
         self._izz_src = np.array(izz_src, dtype=int)
         self._izz_dst = np.array(izz_dst, dtype=int)
         self._floor = MODE_MASS_FLOOR * self._caps[self._slot_tank] if value else np.zeros(0)
-        self._last_key: bytes | None = None
         self._taylor_base: np.ndarray | None = None
         self._taylor: tuple = ()
-        self._last: tuple = ()
 
     def initial_masses(self) -> np.ndarray:
         return np.array([gp.liquid_mass(t) for t in self.spec.tanks])
@@ -89,9 +87,6 @@ class MCI:
     def expand(self, masses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Table values and their first and second derivatives with respect to the liquid
         mass, for every slot (the expensive part: one table evaluation per draining tank)."""
-        key = np.asarray(masses, dtype=float).tobytes()
-        if key == self._last_key:  # the end of a step is the start of the next
-            return self._last
         vals, d1s, d2s = [], [], []
         for k, table in self.tables.items():
             v, d1, d2 = table.evaluate(float(masses[k]))
@@ -99,11 +94,8 @@ class MCI:
             d1s.append(d1)
             d2s.append(d2)
         if not vals:
-            out = np.zeros(0), np.zeros(0), np.zeros(0)
-        else:
-            out = np.concatenate(vals), np.concatenate(d1s), np.concatenate(d2s)
-        self._last_key, self._last = key, out
-        return out
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        return np.concatenate(vals), np.concatenate(d1s), np.concatenate(d2s)
 
     def assemble(self, v: np.ndarray, d1: np.ndarray, d2: np.ndarray,
                  mdot: np.ndarray) -> np.ndarray:
@@ -132,8 +124,10 @@ class MCI:
         stage: a second-order Taylor expansion in the liquid masses about the last table
         evaluation, renewed when a tank's mass has moved by more than TAYLOR_REFRESH of its
         value since then (or it is within a floor of empty). Flows are held over a step, so
-        the expansion's relative error is ~ (dm/m)^3 <= 1e-9; eq. (1) stays exact (linear in
-        the expansion), eq. (2) to that order. `params()` is always exact."""
+        at the largest distance (dm = TAYLOR_REFRESH m) the values are exact to ~1e-9 of
+        their scale, the first rates to ~1e-5 and the second rates (d2q/dm2 held) to ~5e-3
+        (tests/test_draining.py); eq. (1) stays exact (linear in the expansion), eq. (2) to
+        the values' order. `params()` is always exact."""
         m_now = np.asarray(masses, dtype=float)
         base = self._taylor_base
         if base is None or np.any(np.abs(m_now - base) > TAYLOR_REFRESH * base) or (

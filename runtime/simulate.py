@@ -113,7 +113,9 @@ class Simulation:
                                  {k: list(v) for k, v in sc.thrusters.items()})
         self.extra_force = np.zeros(3)
         self._step_params = None  # parameters over the current step (MCI.step_params)
-        self._thrust = None  # (F_S, T_S) of the propulsion over the current step
+        self._commands_version = 0  # bumped by every GNC update
+        self._thrust_key: tuple | None = None  # (commands version, flame-outs) of _thrust
+        self._thrust = (np.zeros(3), np.zeros(3))
         self._gamma_held: dict[str, tuple[float, float, float]] = {}
         self.extra_torque = np.zeros(3)
         self.controller = (sc.gnc(m, self.spec, sc.gnc_options) if sc.gnc is not None else None)
@@ -160,7 +162,7 @@ class Simulation:
         p = self.laws.adjust_params(pk(masses) if pk is not None else
                                     self.mci.step_params(masses, mdot)(masses))
         u = np.zeros(m.nu)
-        F, T = self._thrust if self._thrust is not None else self.prop.force_torque(self.commands)
+        F, T = self._propulsion()
         u[0:3] = F + sc.force_S(t) + self.extra_force
         u[3:6] = T + sc.torque_S(t) + self.extra_torque
         u[6:9] = sc.gravity_N(t)
@@ -220,9 +222,8 @@ class Simulation:
             # 2. continuous step, shortened to land on a tank running dry
             hk = min(h, t_end - t)
             mdot = self._mdot = self.prop.mass_flow(self.commands, masses)
-            # commands are held over the step: thrust force/torque once, parameters from the
-            # table only when a mass moved by more than the refresh tolerance
-            self._thrust = self.prop.force_torque(self.commands)
+            # parameters from the table only when a mass moved by more than the refresh
+            # tolerance (a Taylor expansion at the stages otherwise)
             self._step_params = self.mci.step_params(masses, mdot)
             with np.errstate(divide="ignore", invalid="ignore"):
                 t_dry = np.where(mdot < 0, masses / -mdot, np.inf)
@@ -285,17 +286,25 @@ class Simulation:
         a_x = {n: max(float(y[i]), 0.0) for n, i in self.laws.tank_accel_index.items()}
         p = self._last_p
         omega = [np.sqrt(a_x.get(md.tank, 0.0) / p[md.i_l]) for md in self.modes]
-        F, _T = self.prop.force_torque(self.commands)
-        self._thrust = None
+        F, _T = self._propulsion()
         extra = np.concatenate([
             masses, fills, [float(v) for v in self.laws.suppressed.values()], omega,
             self.laws.c_theta + self.laws.c_sup, [np.linalg.norm(F)],
         ])
         res.append(t, x, y, extra)
 
+    def _propulsion(self) -> tuple[np.ndarray, np.ndarray]:
+        """Thrust force and torque (F_S, T_S) of the held commands, recomputed only when a
+        GNC update or a flame-out changed them (not at every stage)."""
+        key = (self._commands_version, len(self.prop.flameout))
+        if key != self._thrust_key:
+            self._thrust_key, self._thrust = key, self.prop.force_torque(self.commands)
+        return self._thrust
+
     def _gnc_update(self, t, x, y, masses) -> None:
         view = View(t, x.copy(), y.copy(), masses.copy(), self.model, self.spec)
         cmd = self.controller(t, view) or {}
+        self._commands_version += 1
         for key in ("throttle", "tvc", "thrusters"):
             getattr(self.commands, key).update(cmd.get(key, {}))
         self.extra_force = np.asarray(cmd.get("force_S", self.extra_force), dtype=float)

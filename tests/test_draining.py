@@ -151,3 +151,59 @@ def test_gravity_does_not_drain(make_sim):
                    gravity_N=constant([-1.62, 0.0, 0.0]))
     res = sim.run()
     assert np.all(res.channel("m_liq_U") == 120.0)
+
+
+def test_stage_parameters_match_the_table(fed_run):
+    """The RK4 stages use a second-order Taylor expansion about the last table evaluation
+    (MCI.step_params). Over the largest distance it is used for (TAYLOR_REFRESH of the mass)
+    the values match the table to 1e-9 of their scale, the first rates to 1e-5 and the
+    second rates (held d2q/dm2) to 5e-3 (they are ~1e-4 m/s^2 here)."""
+    from runtime.propellant import TAYLOR_REFRESH
+
+    sim, res = fed_run
+    k = 50
+    masses = np.array([res.channel(f"m_liq_{t.name}")[k] for t in sim.spec.tanks])
+    from runtime.propulsion import Propulsion
+
+    fresh = Propulsion(sim.spec.propulsion, [t.name for t in sim.spec.tanks])  # no flame-out
+    mdot = fresh.mass_flow(sim.commands, masses)
+    sim.mci._taylor_base = None
+    stage = sim.mci.step_params(masses, mdot)
+    draining = mdot < 0
+    tau = 0.999 * TAYLOR_REFRESH * np.min(masses[draining] / -mdot[draining])
+    for frac in (0.25, 0.5, 1.0):
+        m = masses + mdot * frac * tau
+        exact = sim.mci.params(m, mdot)
+        approx = stage(m)
+        scale = np.maximum(np.abs(exact), np.abs(sim.mci.params(masses, mdot)))
+        scale = np.maximum(scale, 1e-9 * np.max(np.abs(exact)))
+        err = np.abs(approx - exact) / scale
+        rate1, rate2 = sim.mci._rate1_dst, sim.mci._rate2_dst
+        values = np.setdiff1d(np.arange(err.size), np.concatenate([rate1, rate2]))
+        assert np.max(err[values]) < 1e-9, np.max(err[values])
+        assert np.max(err[rate1]) < 1e-5, np.max(err[rate1])
+        assert np.max(err[rate2]) < 5e-3, np.max(err[rate2])
+    # beyond the tolerance the expansion is renewed from the table
+    far = masses + mdot * 2.0 * tau
+    renewed = sim.mci.step_params(far, mdot)
+    assert np.array_equal(sim.mci._taylor_base, far)
+    np.testing.assert_array_equal(renewed(far), sim.mci.params(far, mdot))
+
+
+def test_held_correlation_damping_is_within_0_3_percent(make_sim):
+    """Simulation._correlation re-evaluates the smooth-wall correlation only after a_x moved
+    by 1 % or the liquid mass by 0.1 %: along a slow drain and acceleration change the held
+    damping ratio stays within 0.3 % of the exact one."""
+    sim = make_sim(fed_vehicle())
+    masses = sim.mci.initial_masses()
+    names = [t.name for t in sim.spec.tanks]
+    worst, calls = 0.0, 0
+    for a in np.linspace(12.0, 4.0, 2000):
+        masses = masses * (1.0 - 2e-4)
+        for tank in ("U", "B", "F1"):
+            held = sim._correlation(tank, float(a), masses)
+            exact = sim.mci.correlation_damping(tank, float(a), masses)
+            worst = max(worst, abs(held / exact - 1.0))
+        calls += 1
+    assert 0.0 < worst < 3e-3, worst
+    assert len(names) == 4 and calls == 2000
