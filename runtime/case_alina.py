@@ -14,12 +14,22 @@ from pathlib import Path
 import numpy as np
 
 from runtime.casestudy import ROOT, run_pair
-from runtime.frames import C_NS
 from runtime.results import save_figure, write_json
 
 SCENARIO = ROOT / "scenarios" / "alina_descent.yaml"
 BOTTOM = ("BOT1", "BOT2", "BFT1", "BFT2")  # the tanks of the paper's Figure 20
-R_MOON = 1737.4e3  # m, as scenarios/gnc/alina.py
+
+
+def gnc_alina():
+    """The case's GNC module, the one the scenario names (`gnc.alina`, scenarios/ on the path
+    as the scenario loader puts it)."""
+    import importlib
+    import sys
+
+    folder = str(ROOT / "scenarios")
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+    return importlib.import_module("gnc.alina")
 
 
 def run(out_dir: Path, progress=None, scenario: Path = SCENARIO, **overrides) -> dict:
@@ -52,24 +62,9 @@ def position_error(sim, res) -> tuple[np.ndarray, np.ndarray]:
 
 
 def touchdown(sim, res) -> dict:
-    """Touchdown figures: distance to the site along the surface, vertical and horizontal
-    speed, tilt of x_S from the local vertical, time."""
-    x = res.x[-1]
-    r = x[0:3]
-    up = r / np.linalg.norm(r)
-    C = C_NS(x[3:7])
-    v = C @ x[7:10]
-    site = sim.controller.plan.site
-    site_up = site / np.linalg.norm(site)
-    return {
-        "time_s": float(res.t[-1]),
-        "altitude_m": float(np.linalg.norm(r) - R_MOON),
-        "position_error_m": float(R_MOON * math.acos(min(1.0, float(up @ site_up)))),
-        "vertical_speed_m_s": float(v @ up),
-        "horizontal_speed_m_s": float(np.linalg.norm(v - (v @ up) * up)),
-        "tilt_deg": math.degrees(math.acos(min(1.0, float(C[:, 0] @ up)))),
-        "rate_deg_s": math.degrees(float(np.linalg.norm(x[10:13]))),
-    }
+    """Touchdown figures (scenarios/gnc/alina.py: touchdown_figures) against the run's site."""
+    return {"time_s": float(res.t[-1]),
+            **gnc_alina().touchdown_figures(res.x[-1], sim.controller.plan.site)}
 
 
 def summarize(pair: dict) -> dict:
@@ -199,8 +194,9 @@ def figures(pair: dict, out_dir: Path) -> list[Path]:
         s_, r_ = pair[kind]
         c = r_.channels()
         log = np.array(s_.controller.log)
-        alt = np.sqrt(c["r_SN_N_x"] ** 2 + c["r_SN_N_y"] ** 2 + c["r_SN_N_z"] ** 2) - R_MOON
-        down = R_MOON * np.arctan2(c["r_SN_N_y"], c["r_SN_N_x"])
+        radius = gnc_alina().R_MOON
+        alt = np.sqrt(c["r_SN_N_x"] ** 2 + c["r_SN_N_y"] ** 2 + c["r_SN_N_z"] ** 2) - radius
+        down = radius * np.arctan2(c["r_SN_N_y"], c["r_SN_N_x"])
         axes[0, 0].plot(down / 1e3, alt / 1e3, style, lw=1.0, label=kind)
         axes[0, 1].plot(c["time"], c["thrust_total"], style, lw=1.0, label=kind)
         axes[1, 0].plot(log[:, 0], np.degrees(log[:, 3]), style, lw=0.8, label=f"{kind} y")

@@ -88,4 +88,4 @@ dispersions:
 series:
   every: 10                                 # keep every 10th sample (1 s)
 summary:
-  metric: touchdown_error_m
+  metric: touchdown_position_error_m

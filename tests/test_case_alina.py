@@ -137,17 +137,19 @@ def test_full_descent_from_15_km() -> None:
 
 
 def test_campaign_hook_reads_the_site_from_the_results(terminal) -> None:
-    """The campaign metrics hook sees only Results: the GNC's report carries the site."""
+    """The campaign metrics hook sees only Results: the GNC's report carries the site, and
+    its touchdown error is the distance from the final position to that site."""
     from gnc.alina import touchdown_metrics
 
-    pair, summary = terminal
+    pair, _summary = terminal
     sim, res = pair["slosh"]
-    assert np.allclose(res.info["gnc"]["site_N"], sim.controller.plan.site)
+    site = sim.controller.plan.site
+    assert np.allclose(res.info["gnc"]["site_N"], site)
     m = touchdown_metrics(res)
-    td = summary["slosh"]["touchdown"]
-    assert m["landed"]
-    assert m["touchdown_error_m"] == pytest.approx(td["position_error_m"], abs=1e-9)
-    assert m["touchdown_vertical_speed_m_s"] == pytest.approx(td["vertical_speed_m_s"])
+    chord = float(np.linalg.norm(res.x[-1][0:3] - site))  # short: arc = chord to 1e-6
+    assert m["landed"] and abs(m["touchdown_altitude_m"]) < 0.05
+    assert m["touchdown_position_error_m"] == pytest.approx(chord, rel=1e-3, abs=0.02)
+    assert m["touchdown_vertical_speed_m_s"] < 0.0
 
 
 def test_landing_campaign_file_loads() -> None:

@@ -383,21 +383,32 @@ def controller(model, spec, options: dict) -> DescentGNC:
     return DescentGNC(model, spec, options)
 
 
-def touchdown_metrics(results) -> dict:
-    """Campaign metrics hook (docs/campaigns.md): touchdown figures of a descent run."""
-    x = results.x[-1]
+def touchdown_figures(x: np.ndarray, site: np.ndarray) -> dict:
+    """Landing figures of a final state x: distance to the site along the surface [m],
+    altitude [m], vertical and horizontal speed [m/s], tilt of x_S from the local vertical
+    [deg], body rate [deg/s]."""
     r = x[0:3]
     up = r / np.linalg.norm(r)
     C = C_NS(x[3:7])
     v = C @ x[7:10]
-    gnc = results.info.get("gnc", {})
-    site = np.asarray(gnc.get("site_N", r), dtype=float)
     cos = float(up @ site) / float(np.linalg.norm(site))
     return {
-        "touchdown_error_m": R_MOON * math.acos(min(1.0, cos)),
-        "touchdown_vertical_speed_m_s": float(v @ up),
-        "touchdown_horizontal_speed_m_s": float(np.linalg.norm(v - (v @ up) * up)),
-        "touchdown_tilt_deg": math.degrees(math.acos(min(1.0, float(C[:, 0] @ up)))),
-        "max_plan_error_m": float(gnc.get("max_position_error_m", float("nan"))),
-        "landed": bool(float(np.linalg.norm(r)) <= R_MOON + 1e-6),
+        "position_error_m": R_MOON * math.acos(min(1.0, cos)),
+        "altitude_m": float(np.linalg.norm(r)) - R_MOON,
+        "vertical_speed_m_s": float(v @ up),
+        "horizontal_speed_m_s": float(np.linalg.norm(v - (v @ up) * up)),
+        "tilt_deg": math.degrees(math.acos(min(1.0, float(C[:, 0] @ up)))),
+        "rate_deg_s": math.degrees(float(np.linalg.norm(x[10:13]))),
     }
+
+
+def touchdown_metrics(results) -> dict:
+    """Campaign metrics hook (docs/campaigns.md): touchdown figures of a descent run, the site
+    from the GNC's report in results.info."""
+    gnc = results.info.get("gnc", {})
+    x = results.x[-1]
+    site = np.asarray(gnc.get("site_N", x[0:3]), dtype=float)
+    out = {f"touchdown_{k}": v for k, v in touchdown_figures(x, site).items()}
+    out["max_plan_error_m"] = float(gnc.get("max_position_error_m", float("nan")))
+    out["landed"] = out["touchdown_altitude_m"] <= 1e-6
+    return out
