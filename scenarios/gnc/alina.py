@@ -231,6 +231,12 @@ def design_gains(vehicle_file: Path, omega_att: float, omega_pos: float,
 # ------------------------------------------------------------------------------------------
 # the controller
 # ------------------------------------------------------------------------------------------
+PLAN_DEFAULTS = {"throttle": 0.92, "gate_altitude": 2000.0, "gate_speed": 40.0,
+                 "approach_time": 100.0, "blend_time": 20.0, "terminal_height": 30.0,
+                 "v_touch": 1.0}
+_PLANS: dict[tuple, Plan] = {}  # plans are read-only: runs from the same state share one
+
+
 class DescentGNC:
     """Guidance (plan), navigation (true state, optional noise) and control, at the scenario's
     GNC rate. The LQR is designed on the rigid variant of the vehicle file (`spec.source`).
@@ -251,7 +257,7 @@ class DescentGNC:
         self.plan: Plan | None = None
         self.t0 = 0.0  # simulation time of the plan's start [s]
         self.tvc = np.zeros(2)
-        self.throttle = float(self.opt.get("throttle", 0.92))
+        self.throttle = float(self.opt.get("throttle", PLAN_DEFAULTS["throttle"]))
         self.rng = np.random.default_rng(int(self.opt.get("seed", 0)))
         self.log: list[tuple] = []  # (t, |r - r_ref| [m], throttle, tvc_y, tvc_z [rad])
         i = model.index
@@ -271,14 +277,12 @@ class DescentGNC:
             x = view.x
             r, v = x[0:3], C_NS(x[3:7]) @ x[7:10]
             m, self.t0 = float(view.y[self._iy["m_total"]]), view.t
-        return plan_descent(r, v, m, self.engine.thrust,
-                            self.engine.isp, throttle=float(o.get("throttle", 0.92)),
-                            gate_altitude=float(o.get("gate_altitude", 2000.0)),
-                            gate_speed=float(o.get("gate_speed", 40.0)),
-                            approach_time=float(o.get("approach_time", 100.0)),
-                            blend_time=float(o.get("blend_time", 20.0)),
-                            terminal_height=float(o.get("terminal_height", 30.0)),
-                            v_touch=float(o.get("v_touch", 1.0)))
+        settings = {k: float(o.get(k, d)) for k, d in PLAN_DEFAULTS.items()}
+        key = (tuple(map(float, r)), tuple(map(float, v)), m, self.engine.thrust,
+               self.engine.isp, tuple(sorted(settings.items())))
+        if key not in _PLANS:  # a campaign's runs from one plan_state plan only once
+            _PLANS[key] = plan_descent(r, v, m, self.engine.thrust, self.engine.isp, **settings)
+        return _PLANS[key]
 
     def _attitude_reference(self, d: np.ndarray) -> np.ndarray:
         """C_NS of the desired attitude: x_S along the thrust direction d, z_S as close as
@@ -364,18 +368,14 @@ class DescentGNC:
     def _rcs_roll(self, torque_x: float, com: np.ndarray) -> list[float]:
         """On-time fractions of the thrusters whose torque about x_S has the demanded sign,
         sized by their combined roll torque; below the minimum on-time nothing fires."""
-        levels, arms = [], []
-        for u in self.rcs.units:
-            arms.append(float(np.cross(np.asarray(u.position) - com,
-                                       self.rcs.thrust * np.asarray(u.direction))[0]))
-        arms_arr = np.array(arms)
-        use = np.sign(arms_arr) == np.sign(torque_x)
-        cap = float(np.sum(np.abs(arms_arr[use]))) if torque_x != 0.0 else 0.0
+        arms = np.array([np.cross(np.asarray(u.position) - com,
+                                  self.rcs.thrust * np.asarray(u.direction))[0]
+                         for u in self.rcs.units])  # roll torque of each unit at full on [N m]
+        use = (np.sign(arms) == np.sign(torque_x)) & (np.abs(arms) > 1e-9)
+        cap = float(np.sum(np.abs(arms[use])))
         duty = abs(torque_x) / cap if cap > 0.0 else 0.0
         duty = 0.0 if duty < float(self.opt.get("rcs_min_on", 0.05)) else min(duty, 1.0)
-        levels = [duty if (ok and abs(a) > 1e-9) else 0.0 for ok, a in zip(use, arms_arr,
-                                                                         strict=True)]
-        return levels
+        return [duty if ok else 0.0 for ok in use]
 
 
 def controller(model, spec, options: dict) -> DescentGNC:
