@@ -160,3 +160,42 @@ def test_landing_campaign_file_loads() -> None:
     nominal = dict(zip(plan.columns, plan.nominal, strict=True))
     assert nominal["vehicle.dry.mass"] == load_vehicle(VEHICLE).dry.mass
     assert nominal["scenario.initial.liquid_mass.BOT1"] == 79.25  # from alina_terminal.yaml
+
+
+def test_rigid_variant_of_a_table_tank_preserves_mass_and_com(tmp_path) -> None:
+    """The same for a user-table tank (inline rows against fill, with h_liq), whose rigid
+    table is rebuilt from the slosh table's columns."""
+    import yaml
+
+    from generator.build import build
+    from runtime.model import load_model
+    from runtime.scenario import Scenario
+
+    rows = {"fill": [0.166667, 0.416667, 0.666667, 1.0], "I0": [4.6395, 4.5798, 7.8799, 33.8984],
+            "m1": [98.460, 149.323, 156.166, 156.986], "l1": [0.4331, 0.2856, 0.2731, 0.2716],
+            "h1": [0.4417, 0.3912, 0.5842, 0.9414], "h_liq": [0.1, 0.25, 0.4, 0.6]}
+    doc = yaml.safe_load((ROOT / "vehicles" / "one_tank.yaml").read_text())
+    doc["name"] = "table_rigid_check"
+    tank = doc["tanks"][0]
+    for key in ("fixed", "modes", "liquid"):
+        tank.pop(key, None)
+    tank.update(table={"against": "fill", "capacity": 829.192, "rows": rows},
+                liquid_mass=552.795)
+    path = tmp_path / "table_rigid_check.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    slosh = load_model(build(path, tmp_path / "generated").out_dir, backend="c")
+    rigid = rigid_model(path)
+    assert rigid.n_modes == 0
+    sims = [Simulation(Scenario(source=path, vehicle=path), model, spec)
+            for model, spec in ((slosh, load_vehicle(path)),
+                                (rigid, load_vehicle(rigid_variant_path(path))))]
+    for fill in (0.2, 0.45, 0.7, 0.95):
+        masses = np.array([fill * 829.192])
+        outs = []
+        for sim in sims:
+            x = sim.model.initial_state()
+            x[13:] = 0.0
+            y = sim._outputs(0.0, x, masses)
+            outs.append([y[sim.model.index("y", k)]
+                         for k in ("m_total", "com_S_x", "com_S_y", "com_S_z")])
+        assert np.allclose(outs[0], outs[1], rtol=1e-9, atol=1e-12), (fill, outs)
