@@ -1,0 +1,77 @@
+/* Tank parameter tables and smooth-wall damping, in C (C99, libm only).
+ *
+ * A port of generator/tank_physics.py (ParameterTable.evaluate, the geometry depth and first
+ * moment, damping_ratio_sphere / damping_ratio_cylinder) and runtime/propellant.py
+ * (MCI.correlation_damping), so that a C stepping loop evaluates them without Python. The
+ * operations follow the Python in the same order, so results agree to rounding (tested in
+ * tests/test_c_tables.py). All functions are pure: no state, thread safe.
+ *
+ * Packed table (built by runtime/ctables.py pack_table), two flat arrays:
+ *
+ *   int ti[]:    [n_modes N (0..3), n_pieces P (>= 1), shape, has_moment,
+ *                 n_int_0, ..., n_int_{P-1}]
+ *                shape: SL_SHAPE_NONE / _CYLINDER / _SPHERE / _CAPSULE;
+ *                n_int_k: number of intervals of spline piece k (its breakpoints: n_int_k + 1);
+ *                has_moment: 1 if the liquid moment m h_liq is a spline (user table without a
+ *                geometry), 0 if it comes from the geometry.
+ *
+ *   double td[]: [lo, hi, capacity, radius, length, density, nu,      (SL_TD_HEADER values)
+ *                 piece 0: x[n_int_0 + 1], c[4][n_int_0][3N + 1],
+ *                 ...,
+ *                 piece P-1: x[...], c[...],
+ *                 if has_moment: x[n + 1], c[4][n] of the single moment spline]
+ *                lo, hi: table mass range [kg]; capacity [kg] (<= 0: none, no clamping);
+ *                radius [m]; length [m]: cylinder height or capsule straight length (0 for a
+ *                sphere); density [kg/m3] (0 without geometry); nu: kinematic viscosity [m2/s]
+ *                (<= 0: no fluid properties, no correlation damping).
+ *                Spline pieces are scipy PPoly data: breakpoints x, coefficients c in C order,
+ *                on [x_i, x_i+1] value = sum_k c[k][i][j] (x - x_i)^(3-k); columns j are
+ *                [m_i/m (N), 1/l_i (N), h_i - l_i (N), I0/m].
+ *
+ * Outputs of sl_table_eval: arrays of 3 + 3N values ordered m0, h0, I0, then m_i, l_i, h_i per
+ * mode (as ParameterTable.names), with their first and second derivatives with respect to the
+ * liquid mass.
+ */
+#ifndef SL_TABLES_H
+#define SL_TABLES_H
+
+#define SL_MAX_MODES 3
+
+#define SL_SHAPE_NONE 0
+#define SL_SHAPE_CYLINDER 1
+#define SL_SHAPE_SPHERE 2
+#define SL_SHAPE_CAPSULE 3
+
+/* ti offsets */
+#define SL_TI_N_MODES 0
+#define SL_TI_N_PIECES 1
+#define SL_TI_SHAPE 2
+#define SL_TI_HAS_MOMENT 3
+#define SL_TI_N_INT 4 /* first of the n_pieces interval counts */
+
+/* td offsets */
+#define SL_TD_LO 0
+#define SL_TD_HI 1
+#define SL_TD_CAPACITY 2
+#define SL_TD_RADIUS 3
+#define SL_TD_LENGTH 4
+#define SL_TD_DENSITY 5
+#define SL_TD_NU 6
+#define SL_TD_HEADER 7 /* first spline value */
+
+/* Number of doubles td must hold for the table described by ti (the packer checks with it). */
+long sl_table_td_len(const int *ti);
+
+/* Values, d/dm and d2/dm2 (each 3 + 3N doubles) at liquid mass m >= 0 [kg]; m above the
+ * capacity is clamped to it, outside [lo, hi] the shape parameters are held with zero rates.
+ * An n_modes outside 0..SL_MAX_MODES fills the 3 + 3N outputs with NaN. */
+void sl_table_eval(const int *ti, const double *td, double m, double *v, double *d1, double *d2);
+
+/* Liquid depth [m] holding `volume` [m3] (clipped to [0, full]); 0 for SL_SHAPE_NONE. */
+double sl_depth(int shape, double radius, double length, double volume);
+
+/* Smooth-wall damping ratio of mode 1 at axial specific force a [m/s2] and liquid mass [kg];
+ * 0 without geometry, with nu <= 0, a <= 0 or mass <= 0. */
+double sl_correlation_damping(const int *ti, const double *td, double a, double mass);
+
+#endif

@@ -1,0 +1,81 @@
+"""Pack a tank's parameter table into the flat arrays of runtime/c/tables.h.
+
+The C port (sl_table_eval, sl_correlation_damping) reads a table as one int and one double
+array, so that a C stepping loop can evaluate tank parameters without Python and Python can
+hand the data over without ctypes structures. The spline data are scipy's own PPoly
+breakpoints and coefficients, so the C evaluation reproduces ParameterTable.evaluate to rounding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from generator import propellant as gp
+from generator.spec import TankSpec
+from generator.tank_physics import MAX_MODES, Capsule, Cylinder, ParameterTable, Sphere
+
+__all__ = ["TD_HEADER", "pack_table", "pack_tank"]
+
+TD_HEADER = 7  # SL_TD_HEADER: lo, hi, capacity, radius, length, density, nu
+
+
+def _geometry_header(geometry: Cylinder | Sphere | Capsule | None) -> tuple[int, float, float]:
+    """(SL_SHAPE_* code, radius, length) with the length meaning of tables.h."""
+    if geometry is None:
+        return 0, 0.0, 0.0
+    if isinstance(geometry, Cylinder):
+        return 1, geometry.radius, geometry.height
+    if isinstance(geometry, Sphere):
+        return 2, geometry.radius, 0.0
+    if isinstance(geometry, Capsule):
+        return 3, geometry.radius, geometry.cylinder_length
+    raise TypeError(f"unknown tank geometry {geometry!r}")
+
+
+def pack_table(table: ParameterTable, nu: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """(ti int32, td float64) describing `table` for the C functions of runtime/c/tables.h.
+
+    nu: the liquid's kinematic viscosity [m2/s] for sl_correlation_damping (None: no damping).
+    """
+    n = int(table.n_modes)
+    if not 0 <= n <= MAX_MODES:
+        raise ValueError(f"n_modes must be 0..{MAX_MODES}, got {n}")
+    ncol = 3 * n + 1
+    splines = table._shape.splines
+    shape, radius, length = _geometry_header(table.geometry)
+    has_moment = table._moment is not None
+    lo, hi = table.mass_range
+    header = [
+        lo,
+        hi,
+        0.0 if table.capacity is None else float(table.capacity),
+        radius,
+        length,
+        0.0 if table.density is None else float(table.density),
+        0.0 if nu is None else float(nu),
+    ]
+    parts = [np.array(header, dtype=np.float64)]
+    n_int = []
+    for spline in splines:
+        x = np.asarray(spline.x, dtype=np.float64)
+        c = np.asarray(spline.c, dtype=np.float64)
+        if c.shape != (4, x.size - 1, ncol):
+            raise ValueError(f"spline coefficients of shape {c.shape}: expected (4, n, {ncol})")
+        n_int.append(x.size - 1)
+        parts += [x, c.ravel(order="C")]
+    if has_moment:
+        x = np.asarray(table._moment.x, dtype=np.float64)
+        c = np.asarray(table._moment.c, dtype=np.float64)
+        if len(splines) != 1 or c.shape != (4, x.size - 1) or x.size - 1 != n_int[0]:
+            raise ValueError("a moment spline needs a single-piece table on the same grid")
+        parts += [x, c.ravel(order="C")]
+    ti = np.array([n, len(splines), shape, int(has_moment), *n_int], dtype=np.int32)
+    td = np.ascontiguousarray(np.concatenate(parts), dtype=np.float64)
+    return ti, td
+
+
+def pack_tank(tank: TankSpec) -> tuple[np.ndarray, np.ndarray]:
+    """pack_table of a draining tank's parameter table, with its fluid's viscosity."""
+    props = tank.fluid_props
+    nu = None if props is None else props.viscosity
+    return pack_table(gp.parameter_table(tank), nu)
