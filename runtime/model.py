@@ -171,11 +171,18 @@ class CModel(Model):
         return self._call("rk4_step", self.nx, *self._xup(x, u, p), ctypes.c_double(h))
 
 
-def compile_shared(source: Path, cache: Path = LIB_CACHE) -> Path:
-    """Compile a generated C file into a cached shared library (atomic, keyed by hash)."""
-    digest = hashlib.sha256(source.read_bytes()).hexdigest()[:16]
+def compile_shared(source: Path, cache: Path = LIB_CACHE, extra_sources: tuple[Path, ...] = (),
+                   flags: tuple[str, ...] = (), name: str | None = None) -> Path:
+    """Compile C sources into a cached shared library (atomic, keyed by the hash of every
+    source and flag). extra_sources/flags: more files (headers found through -I flags count
+    only if listed) and compiler flags; name: the library's stem (default: the source's)."""
+    h = hashlib.sha256()
+    for path in (source, *extra_sources):
+        h.update(Path(path).read_bytes())
+    h.update(repr((CFLAGS, flags)).encode())
+    digest = h.hexdigest()[:16]
     cache.mkdir(parents=True, exist_ok=True)
-    lib = cache / f"lib{source.stem}-{digest}.so"
+    lib = cache / f"lib{name or source.stem}-{digest}.so"
     if lib.is_file():
         return lib
     cc = os.environ.get("CC", "cc")
@@ -183,7 +190,8 @@ def compile_shared(source: Path, cache: Path = LIB_CACHE) -> Path:
         raise ModelError(f"C compiler {cc!r} not found (set CC)")
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=cache)
     os.close(fd)
-    cmd = [cc, *CFLAGS, "-o", tmp, str(source), "-lm"]
+    c_files = [str(p) for p in (source, *extra_sources) if str(p).endswith(".c")]
+    cmd = [cc, *CFLAGS, *flags, "-o", tmp, *c_files, "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         os.unlink(tmp)

@@ -16,9 +16,9 @@ from generator.schema import InputError, Map, read_document
 
 Signal = Callable[[float], np.ndarray]
 
-_TOP = ("vehicle", "backend", "integrator", "duration", "start_time", "step", "sample_every",
-        "rtol", "atol", "gravity_N", "force_S", "torque_S", "damping", "initial", "output",
-        "description", "suppression", "monitor", "phases", "propulsion", "gnc", "stop",
+_TOP = ("vehicle", "backend", "engine", "integrator", "duration", "start_time", "step",
+        "sample_every", "rtol", "atol", "gravity_N", "force_S", "torque_S", "damping", "initial",
+        "output", "description", "suppression", "monitor", "phases", "propulsion", "gnc", "stop",
         "environment")
 _INITIAL = ("position", "quaternion", "velocity", "angular_rate_deg_s", "angles_deg",
             "rates_deg_s", "liquid_mass")
@@ -44,9 +44,12 @@ class Scenario:
     sample_every: int = 1
     rtol: float = 1e-9
     atol: float = 1e-12
-    gravity_N: Signal = field(default=lambda t: np.zeros(3))
-    force_S: Signal = field(default=lambda t: np.zeros(3))
-    torque_S: Signal = field(default=lambda t: np.zeros(3))
+    gravity_N: Signal = field(default_factory=lambda: constant((0.0, 0.0, 0.0)))
+    force_S: Signal = field(default_factory=lambda: constant((0.0, 0.0, 0.0)))
+    torque_S: Signal = field(default_factory=lambda: constant((0.0, 0.0, 0.0)))
+    # "python": the step loop of runtime/simulate.py; "c": the same loop in C
+    # (runtime/fastloop.py), Python entered only for the GNC, samples, stop checks and events
+    engine: str = "python"
     damping_default: float = 0.0  # C_theta [N m s/rad] for every mode not listed
     damping: dict[str, float] = field(default_factory=dict)  # per mode tag "<tank>_<i>"
     initial: dict[str, float] = field(default_factory=dict)  # state name -> value (SI)
@@ -77,8 +80,14 @@ class Scenario:
 
 
 def constant(v) -> Signal:
+    """A signal that does not depend on time (marked, so that the C loop can hold it)."""
     arr = np.array(v, dtype=float)
-    return lambda t: arr
+
+    def signal(t: float) -> np.ndarray:
+        return arr
+
+    signal.constant_value = arr  # type: ignore[attr-defined]
+    return signal
 
 
 def _signal(node: Map, key: str, base: Path) -> Signal:
@@ -139,6 +148,10 @@ def scenario_from_document(raw, path: str | Path) -> Scenario:
     sc.description = doc.string("description", "")
     sc.backend = doc.choice("backend", ("c", "casadi"), "c")
     sc.integrator = doc.choice("integrator", ("rk4", "adaptive"), "rk4")
+    sc.engine = doc.choice("engine", ("python", "c"), "python")
+    if sc.engine == "c" and sc.integrator != "rk4":
+        doc.fail("engine", "c", "engine 'python' with the adaptive integrator (the C loop "
+                 "is fixed-step RK4)")
     sc.duration = doc.number("duration", 10.0, positive=True)
     sc.t0 = doc.number("start_time", 0.0)
     sc.step = doc.number("step", 0.01, positive=True)

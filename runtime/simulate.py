@@ -188,13 +188,11 @@ class Simulation:
         sc, m = self.sc, self.model
         x = initial_state(m, sc, self.spec)
         masses = self.mci.initial_masses()
-        tank_names = [t.name for t in self.spec.tanks]
-        extra_names = ([f"m_liq_{n}" for n in tank_names] + [f"fill_{n}" for n in tank_names]
-                       + [f"suppressed_{n}" for n in self.laws.suppressed]
-                       + [f"omega_slosh_{md.tag}" for md in self.modes]
-                       + [f"c_theta_{md.tag}" for md in self.modes]
-                       + ["thrust_total"])
-        res = Results(m.name, m.states, m.outputs, extra_names=tuple(extra_names))
+        if sc.engine == "c":
+            from runtime.fastloop import FastLoop
+
+            return FastLoop(self).run(progress)
+        res = Results(m.name, m.states, m.outputs, extra_names=self.extra_names())
         say = progress or (lambda frac: None)
         t, t_end, h = sc.t0, sc.t0 + sc.duration, sc.step
         next_gnc = t
@@ -258,9 +256,25 @@ class Simulation:
                 break
         res.events += [(t_, tank, what) for t_, tank, what in self.laws.events]
         res.events.sort(key=lambda e: e[0])
-        res.info = {
+        res.info = self.info(wall, t, stopped, masses)
+        return res
+
+    def extra_names(self) -> tuple[str, ...]:
+        """Runtime channels recorded with every sample, after the outputs."""
+        tank_names = [t.name for t in self.spec.tanks]
+        return tuple([f"m_liq_{n}" for n in tank_names] + [f"fill_{n}" for n in tank_names]
+                     + [f"suppressed_{n}" for n in self.laws.suppressed]
+                     + [f"omega_slosh_{md.tag}" for md in self.modes]
+                     + [f"c_theta_{md.tag}" for md in self.modes]
+                     + ["thrust_total"])
+
+    def info(self, wall: float, t: float, stopped: str, masses: np.ndarray) -> dict:
+        """Results.info of a finished run (wall: perf_counter at its start)."""
+        sc = self.sc
+        out = {
             "wall_seconds": time.perf_counter() - wall,
-            "backend": m.backend,
+            "backend": self.model.backend,
+            "engine": sc.engine,
             "integrator": sc.integrator,
             "step": sc.step,
             "duration": (t - sc.t0),
@@ -271,8 +285,8 @@ class Simulation:
             "propellant_used": (self.mci.initial_masses() - masses).tolist(),
         }
         if hasattr(self.controller, "report"):  # the GNC's own figures (e.g. a landing site)
-            res.info["gnc"] = self.controller.report()
-        return res
+            out["gnc"] = self.controller.report()
+        return out
 
     def _outputs(self, t, x, masses):
         mdot = self.prop.mass_flow(self.commands, masses)
