@@ -211,7 +211,7 @@ def cold_regenerate(vehicle: Path, tmp: Path, reference: bool, tag: str,
             "out_dir": out[2]}
 
 
-def bench_scenario(seconds: float = 600.0, engine: str = "c", window=(100.0, 200.0)):
+def bench_scenario(seconds: float = 600.0, engine: str = "c", window=(20.0, 40.0)):
     """The Python-driven descent of the issue-7 target: alina_like at 80 % throttle in lunar
     gravity, 100 Hz RK4, the vehicle's correlation damping, draining (tanks run dry in
     series), the upper tanks suppressed over `window` (released with restart values) and a

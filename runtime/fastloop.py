@@ -38,7 +38,7 @@ C_DIR = Path(__file__).resolve().parent / "c"
 FIELDS: tuple[tuple[str, str], ...] = (
     ("int", "nx nu np ny nt nm n_prop n_feed n_ltank n_table n_slot n_rate n_izz n_win "
             "sample_every auto_on k ev_count ev_cap commands_changed taylor_valid gnc_done "
-            "n_flameout"),
+            "n_flameout taylor_version p_version"),
     ("double", "t t_end h next_gnc gnc_tol a_low bound auto_below auto_above g0 empty "
                "floor_frac taylor_refresh gamma_refresh_a gamma_refresh_m omega_h"),
     ("double*", "x y u p masses mdot F T extra sig cb_sig cb_env cb_x p_nominal caps"),
@@ -58,10 +58,10 @@ FIELDS: tuple[tuple[str, str], ...] = (
     ("double*", "co_height tank_r tank_C gh_a gh_m gh_g"),
     ("int*", "gh_valid i_f i_dw win_covers"),
     ("double*", "win_start win_stop win_restart"),
-    ("double*", "mon_max_psi mon_t_max mon_beyond mon_low mon_max_tz"),
+    ("double*", "mon_max_psi mon_min_cos mon_t_max mon_beyond mon_low mon_max_tz"),
     ("double*", "ev_t"),
     ("int*", "ev_tank ev_kind"),
-    ("double*", "wv wd1 wd2 wm wp wu wa wk wms wm0"),
+    ("double*", "rec wv wd1 wd2 wdm wm wp wu wa wk wms wm0 mdot_p"),
 )
 CALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double)  # int f(double t)
 _CTYPES = {"int": ctypes.c_int, "double": ctypes.c_double, "callback": CALLBACK,
@@ -124,16 +124,19 @@ class FastLoop:
         self.lib = ctypes.CDLL(str(compile_loop(m)))
         self.lib.sl_advance.argtypes = [ctypes.POINTER(SimStruct)]
         self.lib.sl_outputs.argtypes = [ctypes.POINTER(SimStruct)]
+        self.lib.sl_record.argtypes = [ctypes.POINTER(SimStruct)]
+        self.lib.sl_record.restype = None
         tanks = [t.name for t in spec.tanks]
         nt, nm = len(tanks), len(sim.modes)
         a: dict[str, np.ndarray] = {}
         s = SimStruct()
         s.nx, s.nu, s.np, s.ny, s.nt, s.nm = m.nx, m.nu, m.np, m.ny, nt, nm
-        for key, n in (("x", m.nx), ("y", m.ny), ("u", m.nu), ("p", m.np), ("masses", nt),
+        for key, n in (("x", m.nx), ("y", m.ny), ("u", m.nu), ("masses", nt),
                        ("mdot", nt), ("F", 3), ("T", 3), ("extra", 6),
                        ("sig", 9), ("cb_sig", 9), ("cb_env", 9), ("cb_x", m.nx)):
             a[key] = np.zeros(n)
         a["p_nominal"] = np.array(mci.p_nominal, dtype=float)
+        a["p"], a["wp"] = a["p_nominal"].copy(), a["p_nominal"].copy()  # see params_at
         a["caps"] = np.array(mci.capacities(), dtype=float)
         # propulsion
         specs = sim.prop.specs
@@ -150,7 +153,9 @@ class FastLoop:
                     branch0.append(len(branch_tanks))
                     branch_n.append(len(b))
                     branch_tanks += [tanks.index(n) for n in b]
-        self._unit0 = unit0
+        self._unit_of = {ps.name: unit0[pr] for pr, ps in enumerate(specs)}
+        self._prop_of = {ps.name: pr for pr, ps in enumerate(specs)}
+        self._n_units = {ps.name: len(ps.units) for ps in specs}
         a["prop_kind"], a["prop_unit0"] = np.array(kinds), np.array(unit0)
         a["prop_nunit"] = np.array([len(ps.units) for ps in specs])
         a["flameout"], a["flameout_t"] = np.zeros(len(specs)), np.zeros(len(specs))
@@ -242,9 +247,10 @@ class FastLoop:
         s.n_win = len(wins)
         a["ev_t"], a["ev_tank"], a["ev_kind"] = (np.zeros(EVENT_CAPACITY) for _ in range(3))
         s.ev_cap = EVENT_CAPACITY
-        for key, n in (("wv", n_slots), ("wd1", n_slots), ("wd2", n_slots), ("wm", nt),
-                       ("wp", m.np), ("wu", m.nu), ("wa", len(lts)), ("wk", 5 * m.nx),
-                       ("wms", nt), ("wm0", nt)):
+        a["mon_min_cos"] = np.full(nm, 2.0)
+        for key, n in (("wv", n_slots), ("wd1", n_slots), ("wd2", n_slots), ("wdm", nt),
+                       ("wm", nt), ("wu", m.nu), ("wa", len(lts)), ("wk", 5 * m.nx),
+                       ("wms", nt), ("wm0", nt), ("mdot_p", nt)):
             a[key] = np.zeros(n)
         # constants of the Python modules (one source for both loops)
         s.g0, s.empty = rpr.G0, rpr.EMPTY
@@ -258,6 +264,7 @@ class FastLoop:
         s.gnc_tol = 1e-9 / sc.gnc_rate if sc.gnc_rate > 0 else 0.0
         s.next_gnc = math.inf
         self._error: BaseException | None = None
+        a["rec"] = np.zeros(2 * nt + len(lts) + 2 * nm + 1)
         # numpy arrays of the C types, kept alive here; the struct points into them
         for kind, names in FIELDS:
             if "*" not in kind:
@@ -286,17 +293,25 @@ class FastLoop:
         self._ptr = ctypes.byref(s)
 
     # --- Python <-> C -----------------------------------------------------------------------
-    def _commands(self) -> None:
-        """The held Commands into the C arrays (per unit levels, per engine TVC angles)."""
-        cmd, lv, tvc = self.sim.commands, self.a["cmd_level"], self.a["cmd_tvc"]
-        for pr, ps in enumerate(self.sim.prop.specs):
-            j = self._unit0[pr]
-            if ps.kind == "engine":
-                lv[j] = float(cmd.throttle.get(ps.name, 0.0))
-                tvc[2 * pr: 2 * pr + 2] = cmd.tvc.get(ps.name, (0.0, 0.0))
-            else:
-                raw = cmd.thrusters.get(ps.name)
-                lv[j: j + len(ps.units)] = 0.0 if raw is None else raw
+    def _commands(self, cmd: dict | None = None) -> None:
+        """Commands into the C arrays (per unit levels, per engine TVC angles): those of a
+        GNC update `cmd` (the others are held), or all the held ones."""
+        held = self.sim.commands
+        lv, tvc = self.a["cmd_level"], self.a["cmd_tvc"]
+        if cmd is None:
+            cmd = {"throttle": held.throttle, "tvc": held.tvc, "thrusters": held.thrusters}
+        for name, value in cmd.get("throttle", {}).items():
+            lv[self._unit_of[name]] = float(value)
+        for name, angles in cmd.get("tvc", {}).items():
+            pr = self._prop_of[name]
+            tvc[2 * pr: 2 * pr + 2] = angles
+        for name, levels in cmd.get("thrusters", {}).items():
+            j = self._unit_of[name]
+            n = self._n_units[name]
+            if len(levels) != n:  # the Python loop fails on this too (strict zip)
+                raise ValueError(f"thrusters {name!r}: got {len(levels)} levels: expected "
+                                 f"{n}, one per unit")
+            lv[j: j + n] = levels
         self.s.commands_changed = 1
 
     def _guard(self, fn):
@@ -357,24 +372,21 @@ class FastLoop:
                     sim.prop.flameout[name] = t
                     res.events.append((t, name, "flame-out"))
 
-    def _record(self, res: Results) -> None:
-        a, sim = self.a, self.sim
-        masses, caps = a["masses"], a["caps"]
-        fills = np.divide(masses, caps, out=np.zeros_like(masses), where=caps > 0)
-        y, p = a["y"], a["p"]
-        omega = [math.sqrt(max(float(y[a["lt_accel_y"][lt]]), 0.0) / p[md.i_l])
-                 for md, lt in zip(sim.modes, a["mode_ltank"], strict=True)]
-        extra = np.concatenate([masses, fills, a["suppressed"][: len(self.law_tanks)], omega,
-                                a["c_theta"][: len(omega)] + a["c_sup"][: len(omega)],
-                                [float(np.linalg.norm(a["F"]))]])
-        res.append(self.s.t, a["x"], y, extra)
+    def _record(self, res: Results, fresh: bool = False) -> None:
+        """One sample: state, outputs and the runtime channels (Simulation.extra_names), those
+        filled by the C at a RECORD return (fresh: fill them now)."""
+        if fresh:
+            self.lib.sl_record(self._ptr)
+        a = self.a
+        res.append(self.s.t, a["x"], a["y"], a["rec"])
 
     def _gnc(self, t: float) -> None:
         a = self.a
         sim = self.sim
-        sim._gnc_update(t, a["x"], a["y"], a["masses"])
-        self._commands()
-        self._extra()
+        cmd = sim._gnc_update(t, a["x"], a["y"], a["masses"])
+        self._commands(cmd)
+        if "force_S" in cmd or "torque_S" in cmd:
+            self._extra()
 
     # --- the loop -----------------------------------------------------------------------------
     def run(self, progress=None) -> Results:
@@ -397,7 +409,7 @@ class FastLoop:
             self._gnc(s.t)
             next_gnc += 1.0 / sc.gnc_rate
             self._check(self.lib.sl_outputs(self._ptr))
-        self._record(res)
+        self._record(res, fresh=True)
         s.next_gnc = next_gnc
         stopped = ""
         while True:
@@ -410,7 +422,7 @@ class FastLoop:
             if rc & STOP:
                 stopped = f"stop condition at t = {t:.6g} s"
                 if res.t[-1] != t:
-                    self._record(res)
+                    self._record(res, fresh=True)
                 break
             if rc & DONE:
                 break

@@ -49,7 +49,7 @@ def damping_vector(model: Model, sc: Scenario) -> np.ndarray:
     return np.array([sc.damping.get(m.tag, sc.damping_default) for m in modes])
 
 
-@dataclass
+@dataclass(slots=True)
 class View:
     """What a GNC callback sees at its update: read-only copies, named access."""
 
@@ -109,6 +109,9 @@ class Simulation:
             i_angular_accel=tuple(m.index("y", f"domega_S_{c}") for c in "xyz"),
         )
         self.laws.bind_params(m)
+        engines = {p.name for p in self.spec.propulsion if p.kind == "engine"}
+        self._command_names = {"throttle": engines, "tvc": engines, "thrusters": {
+            p.name for p in self.spec.propulsion if p.kind != "engine"}}
         self.commands = Commands(dict(sc.throttle), dict(sc.tvc),
                                  {k: list(v) for k, v in sc.thrusters.items()})
         self.extra_force = np.zeros(3)
@@ -315,15 +318,28 @@ class Simulation:
             self._thrust_key, self._thrust = key, self.prop.force_torque(self.commands)
         return self._thrust
 
-    def _gnc_update(self, t, x, y, masses) -> None:
+    def _bad_command(self, t: float, key: str, values: dict) -> None:
+        unknown = sorted(set(values) - self._command_names[key])
+        known = ", ".join(sorted(self._command_names[key])) or "none"
+        raise ValueError(f"GNC update at t = {t:.6g} s: {key} for unknown "
+                         f"{'engine' if key != 'thrusters' else 'thruster cluster'} "
+                         f"{unknown[0]!r} (the vehicle's: {known})")
+
+    def _gnc_update(self, t, x, y, masses) -> dict:
+        """One GNC update: its commands are held from now on. Returns what it commanded."""
         view = View(t, x.copy(), y.copy(), masses.copy(), self.model, self.spec)
         cmd = self.controller(t, view) or {}
         self._commands_version += 1
         for key in ("throttle", "tvc", "thrusters"):
-            getattr(self.commands, key).update(cmd.get(key, {}))
-        self.extra_force = np.asarray(cmd.get("force_S", self.extra_force), dtype=float)
-        self.extra_torque = np.asarray(cmd.get("torque_S", self.extra_torque), dtype=float)
-
+            if key in cmd:
+                if not cmd[key].keys() <= self._command_names[key]:
+                    self._bad_command(t, key, cmd[key])
+                getattr(self.commands, key).update(cmd[key])
+        if "force_S" in cmd:
+            self.extra_force = np.asarray(cmd["force_S"], dtype=float)
+        if "torque_S" in cmd:
+            self.extra_torque = np.asarray(cmd["torque_S"], dtype=float)
+        return cmd
 
 def run(sc: Scenario, model: Model | None = None, progress=None) -> Results:
     return Simulation(sc, model).run(progress)

@@ -152,6 +152,7 @@ static void taylor_check(sl_sim *s, const double *masses)
                       masses[s->table_tank[k]], s->tv + o, s->td1 + o, s->td2 + o);
     }
     s->taylor_valid = 1;
+    ++s->taylor_version;
 }
 
 static void adjust_params(const sl_sim *s, double *p)
@@ -180,26 +181,34 @@ static void adjust_params(const sl_sim *s, double *p)
 static void params_at(const sl_sim *s, const double *masses, const double *mdot, double *p,
                       int adjust)
 {
-    int i, any = 0;
-    double *v = s->wv, *d1 = s->wd1, *d2 = s->wd2;
-    memcpy(p, s->p_nominal, sizeof(double) * (size_t)s->np);
-    for (i = 0; i < s->n_slot; ++i)
-        if (masses[s->slot_tank[i]] - s->taylor_base[s->slot_tank[i]] != 0.0) any = 1;
-    for (i = 0; i < s->n_slot; ++i) {
-        const double dm = masses[s->slot_tank[i]] - s->taylor_base[s->slot_tank[i]];
-        if (any) {
-            v[i] = s->tv[i] + dm * (s->td1[i] + 0.5 * dm * s->td2[i]);
-            d1[i] = s->td1[i] + dm * s->td2[i];
-        } else {
-            v[i] = s->tv[i];
-            d1[i] = s->td1[i];
+    int i, k, any = 0, co = 0;
+    double *v = s->wv, *d1 = s->wd1, *d2 = s->wd2, *dm = s->wdm;
+    /* p holds the nominal values everywhere but in the slots, rates and I0_zz entries it
+     * gets here (Python fills it once), unless a CoM override shifted some: then afresh */
+    for (i = 0; i < s->n_ltank; ++i) co |= s->co_on[i];
+    if (co) memcpy(p, s->p_nominal, sizeof(double) * (size_t)s->np);
+    for (i = 0; i < s->nt; ++i) {
+        dm[i] = masses[i] - s->taylor_base[i];
+        if (dm[i] != 0.0) any = 1;
+    }
+    for (k = 0; k < s->n_table; ++k) { /* a table's slots are contiguous */
+        const int end = k + 1 < s->n_table ? s->table_slot0[k + 1] : s->n_slot;
+        const double d = dm[s->table_tank[k]];
+        for (i = s->table_slot0[k]; i < end; ++i) {
+            if (any) {
+                v[i] = s->tv[i] + d * (s->td1[i] + 0.5 * d * s->td2[i]);
+                d1[i] = s->td1[i] + d * s->td2[i];
+            } else {
+                v[i] = s->tv[i];
+                d1[i] = s->td1[i];
+            }
+            d2[i] = s->td2[i];
+            if (s->slot_is_mass[i] && v[i] < s->slot_floor[i]) {
+                v[i] = s->slot_floor[i];
+                d1[i] = d2[i] = 0.0;
+            }
+            p[s->slot_dst[i]] = v[i];
         }
-        d2[i] = s->td2[i];
-        if (s->slot_is_mass[i] && v[i] < s->slot_floor[i]) {
-            v[i] = s->slot_floor[i];
-            d1[i] = d2[i] = 0.0;
-        }
-        p[s->slot_dst[i]] = v[i];
     }
     for (i = 0; i < s->n_izz; ++i) p[s->izz_dst[i]] = v[s->izz_src[i]];
     for (i = 0; i < s->n_rate; ++i) {
@@ -251,15 +260,20 @@ static void inputs(const sl_sim *s, const double *x, double *u)
     }
 }
 
-static int rhs(sl_sim *s, double t, const double *x, const double *masses, double *xdot)
+/* params: NULL = evaluate them at these masses into wp; else those (the same masses) */
+static int rhs(sl_sim *s, double t, const double *x, const double *masses,
+               const double *params, double *xdot)
 {
     int k, rc;
     double *m = s->wm;
-    for (k = 0; k < s->nt; ++k) m[k] = masses[k] > 0.0 ? masses[k] : 0.0;
-    params_at(s, m, s->mdot, s->wp, 1);
+    if (params == NULL) {
+        for (k = 0; k < s->nt; ++k) m[k] = masses[k] > 0.0 ? masses[k] : 0.0;
+        params_at(s, m, s->mdot, s->wp, 1);
+        params = s->wp;
+    }
     if ((rc = external(s, t, x)) != 0) return rc;
     inputs(s, x, s->wu);
-    return SL_FN(xdot)(x, s->wu, s->wp, xdot) != 0 ? SL_ERR_SINGULAR : 0;
+    return SL_FN(xdot)(x, s->wu, params, xdot) != 0 ? SL_ERR_SINGULAR : 0;
 }
 
 /* outputs at the current state, with the flows of the current masses (Simulation._outputs) */
@@ -274,6 +288,8 @@ int sl_outputs(sl_sim *s)
     taylor_check(s, s->masses);
     int rc;
     params_at(s, s->masses, mdot, s->p, 1);
+    memcpy(s->mdot_p, mdot, sizeof(double) * (size_t)s->nt);
+    s->p_version = s->taylor_version;
     if ((rc = external(s, s->t, s->x)) != 0) return rc;
     inputs(s, s->x, s->u);
     return SL_FN(outputs)(s->x, s->u, s->p, s->y) != 0 ? SL_ERR_SINGULAR : 0;
@@ -350,18 +366,31 @@ static void suppression(sl_sim *s, const double *a_lt)
 
 static void monitor(sl_sim *s, const double *a_lt)
 {
+    const double cos_bound = cos(s->bound);
     int j;
     for (j = 0; j < s->nm; ++j) {
         const double ty = s->x[s->i_theta[2 * j]], tz = s->x[s->i_theta[2 * j + 1]];
-        const double psi = acos(fmax(-1.0, fmin(1.0, cos(ty) * cos(tz))));
+        const double r2 = ty * ty + tz * tz;
         const int lt = s->mode_ltank[j];
-        if (psi > s->mon_max_psi[j]) {
-            s->mon_max_psi[j] = psi;
-            s->mon_t_max[j] = s->t;
-        }
-        if (psi > s->bound) s->mon_beyond[j] += s->h;
-        if (!s->suppressed[lt] && a_lt[lt] < s->a_low) s->mon_low[j] += s->h;
+        double c;
+        if (!s->suppressed[lt] && a_lt[lt] < s->a_low)
+            s->mon_low[j] += s->h;
         if (fabs(tz) > s->mon_max_tz[j]) s->mon_max_tz[j] = fabs(tz);
+        /* cos ty cos tz >= 1 - (ty^2 + tz^2)/2 (|angles| < sqrt 2): no cosine needed while
+         * that bound shows neither a new largest angle nor one beyond the bound */
+        if (r2 < 2.0 && 1.0 - 0.5 * r2 >= s->mon_min_cos[j] && 1.0 - 0.5 * r2 >= cos_bound)
+            continue;
+        /* psi = acos(c) falls as c rises: acos only for a new largest angle */
+        c = fmax(-1.0, fmin(1.0, cos(ty) * cos(tz)));
+        if (c < s->mon_min_cos[j]) {
+            const double psi = acos(c);
+            s->mon_min_cos[j] = c;
+            if (psi > s->mon_max_psi[j]) {
+                s->mon_max_psi[j] = psi;
+                s->mon_t_max[j] = s->t;
+            }
+        }
+        if (c < cos_bound && acos(c) > s->bound) s->mon_beyond[j] += s->h;
     }
 }
 
@@ -388,6 +417,21 @@ static void hold(sl_sim *s, int j, double mass, double length, double hinge, dou
     tau[1] = -mass * length * (f[0] * C[1] + f[1] * C[4] + f[2] * C[7]);
 }
 
+/* Are the parameters of the last sl_outputs (s->p) those at the step start? They are at
+ * the same masses; the same expansion and no CoM override active make the values equal, the
+ * same flows (with_rates) the rates too. */
+static int p_reusable(const sl_sim *s, int with_rates)
+{
+    int i;
+    if (s->p_version != s->taylor_version) return 0;
+    for (i = 0; i < s->n_ltank; ++i)
+        if (s->co_on[i]) return 0;
+    if (with_rates)
+        for (i = 0; i < s->nt; ++i)
+            if (s->mdot_p[i] != s->mdot[i]) return 0;
+    return 1;
+}
+
 static void laws_update(sl_sim *s)
 {
     double *a_lt = s->wa, *p_now = s->wp, *zero = s->wm;
@@ -395,9 +439,13 @@ static void laws_update(sl_sim *s)
     int lt, j, k;
     for (lt = 0; lt < s->n_ltank; ++lt) a_lt[lt] = fmax(s->y[s->lt_accel_y[lt]], 0.0);
     for (j = 0; j < s->nm; ++j) s->gamma[j] = gamma_of(s, j, a_lt);
-    for (k = 0; k < s->nt; ++k) zero[k] = 0.0;
     taylor_check(s, s->masses);
-    params_at(s, s->masses, zero, p_now, 0);
+    if (p_reusable(s, 0)) { /* the outputs' parameters: the same m, l, h */
+        p_now = s->p;
+    } else {
+        for (k = 0; k < s->nt; ++k) zero[k] = 0.0;
+        params_at(s, s->masses, zero, p_now, 0);
+    }
     suppression(s, a_lt);
     monitor(s, a_lt);
     for (j = 0; j < s->nm; ++j) {
@@ -420,8 +468,31 @@ static void laws_update(sl_sim *s)
     }
 }
 
+/* the runtime channels of a sample (Simulation.extra_names): liquid masses, fills,
+ * suppression flags, slosh frequencies sqrt(a_x / l), hinge damping, total thrust */
+void sl_record(sl_sim *s)
+{
+    double *e = s->rec;
+    int i, j;
+    for (i = 0; i < s->nt; ++i) {
+        e[i] = s->masses[i];
+        e[s->nt + i] = s->caps[i] > 0 ? s->masses[i] / s->caps[i] : 0.0;
+    }
+    e += 2 * s->nt;
+    for (i = 0; i < s->n_ltank; ++i) e[i] = s->suppressed[i];
+    e += s->n_ltank;
+    for (j = 0; j < s->nm; ++j) {
+        const double a = fmax(s->y[s->lt_accel_y[s->mode_ltank[j]]], 0.0);
+        e[j] = sqrt(a / s->p[s->i_l[j]]);
+        e[s->nm + j] = s->c_theta[j] + s->c_sup[j];
+    }
+    e += 2 * s->nm;
+    e[0] = sqrt(s->F[0] * s->F[0] + s->F[1] * s->F[1] + s->F[2] * s->F[2]);
+}
+
 /* --- the loop ------------------------------------------------------------------------------ */
-static int rk4(sl_sim *s, double h)
+/* rk4 with p0: the parameters at the step start, if known (else evaluated) */
+static int rk4(sl_sim *s, double h, const double *p0)
 {
     const int nx = s->nx, nt = s->nt;
     double *k1 = s->wk, *k2 = k1 + nx, *k3 = k2 + nx, *k4 = k3 + nx, *xs = k4 + nx;
@@ -440,7 +511,9 @@ static int rk4(sl_sim *s, double h)
             for (i = 0; i < nx; ++i) xs[i] = s->x[i] + hc * k[st - 1][i];
             for (i = 0; i < nt; ++i) ms[i] = m0[i] + hc * s->mdot[i];
         }
-        if ((rc = rhs(s, s->t + c[st] * h, xs, ms, k[st])) != 0) return rc;
+        /* stage 3 has the masses of stage 2 */
+        const double *pp = st == 0 ? p0 : (st == 2 ? s->wp : NULL);
+        if ((rc = rhs(s, s->t + c[st] * h, xs, ms, pp, k[st])) != 0) return rc;
     }
     for (i = 0; i < nx; ++i)
         s->x[i] = s->x[i] + h / 6 * (((k1[i] + 2 * k2[i]) + 2 * k3[i]) + k4[i]);
@@ -471,7 +544,7 @@ int sl_advance(sl_sim *s)
         for (i = 0; i < s->nt; ++i)
             if (s->mdot[i] < 0.0) hk = fmin(hk, s->masses[i] / -s->mdot[i]);
         hk = fmax(hk, 1e-12);
-        if ((rc = rk4(s, hk)) != 0) return rc;
+        if ((rc = rk4(s, hk, p_reusable(s, 1) ? s->p : NULL)) != 0) return rc;
         s->t += hk;
         s->gnc_done = 0;
         mmax = 1.0;
@@ -486,7 +559,10 @@ int sl_advance(sl_sim *s)
             if (!isfinite(s->x[i])) return SL_ERR_NONFINITE;
         if ((rc = sl_outputs(s)) != 0) return rc;
         ++s->k;
-        if (s->k % s->sample_every == 0 || s->t >= s->t_end - 1e-12) flags |= SL_RECORD;
+        if (s->k % s->sample_every == 0 || s->t >= s->t_end - 1e-12) {
+            flags |= SL_RECORD;
+            sl_record(s);
+        }
         if (s->stop_cb != NULL) { /* the scenario's stop condition, at every step */
             rc = s->stop_cb(s->t);
             if (rc < 0) return SL_ERR_CALLBACK;
