@@ -126,6 +126,7 @@ def _common(spec: VehicleSpec, meta: dict) -> dict:
         "np": len(lay.params),
         "ny": len(lay.outputs),
         "n_modes": n_m,
+        "n_tanks": len(spec.tanks),
         "n_speeds": lay.n_speeds,
         "n_blk": 36 + 16 * n_m + 6 + 2 * n_m + 7,
         "states": _names(lay.states, f"{up}_X_"),

@@ -165,7 +165,7 @@ def _blas_thread_setters() -> tuple:
 
 
 @contextlib.contextmanager
-def _serial_blas() -> Iterator[None]:
+def serial_blas() -> Iterator[None]:
     """Run the calling thread's BLAS/LAPACK single-threaded (thread-local setting, restored).
 
     The Ritz matrices are small (~1e4 x 50): on a busy 2-core machine OpenBLAS threads make
@@ -582,7 +582,7 @@ def _default_basis(layout: _Layout, h: float, radius: float) -> int:
 
 def _ritz_modes(geometry: Geometry, h: float, n_basis: int | None) -> _Modes:
     """Rayleigh-Ritz lateral sloshing modes of the liquid of depth h (see module docstring)."""
-    with _serial_blas():
+    with serial_blas():
         return _ritz_solve(geometry, h, n_basis)
 
 

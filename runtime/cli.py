@@ -38,6 +38,11 @@ def cmd_simulate(args) -> int:
     sc = load_scenario(args.scenario)
     if args.backend:
         sc.backend = args.backend
+    if args.engine:
+        if args.engine == "c" and sc.integrator != "rk4":
+            raise InputError(str(args.scenario), "integrator", sc.integrator,
+                             "rk4 with --engine c (the C loop is fixed-step RK4)")
+        sc.engine = args.engine
     model = load_model(sc.vehicle, backend=sc.backend)
     check_against_model(sc, model)
     res = run(sc, model, progress=_progress_bar(f"simulate {model.name}"))
@@ -58,7 +63,8 @@ def cmd_simulate(args) -> int:
     flown = info["duration"]  # shorter than requested when a stop condition ended the run
     rt = flown / info["wall_seconds"] if info["wall_seconds"] > 0 else float("inf")
     print(f"{model.name}: {flown:g} s simulated in {info['wall_seconds']:.2f} s "
-          f"({rt:.1f}x real time, {info['backend']} backend, {info['integrator']})")
+          f"({rt:.1f}x real time, {info['backend']} backend, {info['integrator']}, "
+          f"{info['engine']} loop)")
     if info.get("stopped"):
         print(f"  stopped: {info['stopped']}")
     for t, what, event in res.events:
@@ -76,6 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="run a scenario file")
     s.add_argument("scenario", type=Path)
     s.add_argument("--backend", choices=("c", "casadi"), help="override the scenario's backend")
+    s.add_argument("--engine", choices=("python", "c"),
+                   help="override the scenario's step loop (c: the same loop in C, faster)")
     s.add_argument("--out", help="folder for results (default: as in the scenario, or results/)")
     s.set_defaults(func=cmd_simulate)
     from runtime.linearize import add_linearize_parser

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from generator.tank_physics import serial_blas
 from runtime import propellant as rp
 from runtime import propulsion as rpr
 from runtime import slosh_laws as sl
@@ -155,7 +156,6 @@ class FastLoop:
                     branch_tanks += [tanks.index(n) for n in b]
         self._unit_of = {ps.name: unit0[pr] for pr, ps in enumerate(specs)}
         self._prop_of = {ps.name: pr for pr, ps in enumerate(specs)}
-        self._n_units = {ps.name: len(ps.units) for ps in specs}
         a["prop_kind"], a["prop_unit0"] = np.array(kinds), np.array(unit0)
         a["prop_nunit"] = np.array([len(ps.units) for ps in specs])
         a["flameout"], a["flameout_t"] = np.zeros(len(specs)), np.zeros(len(specs))
@@ -307,11 +307,7 @@ class FastLoop:
             tvc[2 * pr: 2 * pr + 2] = angles
         for name, levels in cmd.get("thrusters", {}).items():
             j = self._unit_of[name]
-            n = self._n_units[name]
-            if len(levels) != n:  # the Python loop fails on this too (strict zip)
-                raise ValueError(f"thrusters {name!r}: got {len(levels)} levels: expected "
-                                 f"{n}, one per unit")
-            lv[j: j + n] = levels
+            lv[j: j + len(levels)] = levels  # lengths checked by Simulation._gnc_update
         self.s.commands_changed = 1
 
     def _guard(self, fn):
@@ -390,6 +386,11 @@ class FastLoop:
 
     # --- the loop -----------------------------------------------------------------------------
     def run(self, progress=None) -> Results:
+        # numpy's BLAS threads would spin on the other core between the GNC's small calls
+        with serial_blas():
+            return self._run(progress)
+
+    def _run(self, progress) -> Results:
         from runtime.simulate import initial_state
 
         sim, sc, m, s, a = self.sim, self.sim.sc, self.sim.model, self.s, self.a

@@ -110,6 +110,7 @@ class Simulation:
         )
         self.laws.bind_params(m)
         engines = {p.name for p in self.spec.propulsion if p.kind == "engine"}
+        self._n_units = {p.name: len(p.units) for p in self.spec.propulsion}
         self._command_names = {"throttle": engines, "tvc": engines, "thrusters": {
             p.name for p in self.spec.propulsion if p.kind != "engine"}}
         self.commands = Commands(dict(sc.throttle), dict(sc.tvc),
@@ -335,6 +336,11 @@ class Simulation:
                 if not cmd[key].keys() <= self._command_names[key]:
                     self._bad_command(t, key, cmd[key])
                 getattr(self.commands, key).update(cmd[key])
+        for name, levels in cmd.get("thrusters", {}).items():
+            if len(levels) != self._n_units[name]:
+                raise ValueError(f"GNC update at t = {t:.6g} s: thrusters {name!r}: got "
+                                 f"{len(levels)} levels: expected {self._n_units[name]}, "
+                                 "one per unit")
         if "force_S" in cmd:
             self.extra_force = np.asarray(cmd["force_S"], dtype=float)
         if "torque_S" in cmd:

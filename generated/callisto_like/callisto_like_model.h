@@ -163,6 +163,9 @@ extern const double callisto_like_initial_state[CALLISTO_LIKE_NX];
 int callisto_like_xdot(const double *x, const double *u, const double *p, double *xdot);
 /* Outputs y = g(x, u, p) (energies, momenta, CoM, bob kinematics, specific forces). */
 int callisto_like_outputs(const double *x, const double *u, const double *p, double *y);
+/* Only y's specific force f_S, angular acceleration domega_S and the tanks' a_axial (the
+ * runtime's slosh laws need no more), the other entries untouched; cheaper than outputs. */
+int callisto_like_accelerations(const double *x, const double *u, const double *p, double *y);
 /* Dense mass matrix M (N_SPEEDS x N_SPEEDS, row major) and forcing f: M * speeds_dot = f. */
 int callisto_like_mass_matrix(const double *x, const double *p, double *M);
 int callisto_like_forcing(const double *x, const double *u, const double *p, double *f);

@@ -1351,6 +1351,33 @@ int three_tank_outputs(const double *x, const double *u, const double *p, double
     return status;
 }
 
+int three_tank_accelerations(const double *x, const double *u, const double *p, double *y)
+{
+    double kin[7], udot[THREE_TANK_N_SPEEDS], hub[19], head[9], in[15];
+    const int status = speeds_dot(x, u, p, kin, udot);
+    const double *v = head, *w = head + 3, *g = head + 6;  /* v, w, g_S */
+    int i, k;
+    hub_terms(x, u, hub, head);
+    /* f_S = dv + w x v - g_S (as k_out_hub), domega */
+    y[12] = udot[0] + (w[1] * v[2] - w[2] * v[1]) - g[0];
+    y[13] = udot[1] + (w[2] * v[0] - w[0] * v[2]) - g[1];
+    y[14] = udot[2] + (w[0] * v[1] - w[1] * v[0]) - g[2];
+    for (i = 0; i < 3; ++i) {
+        y[15 + i] = udot[3 + i];
+    }
+    for (k = 0; k < NT; ++k) {
+        for (i = 0; i < 3; ++i) {
+            in[i] = y[12 + i];
+            in[3 + i] = y[15 + i];
+            in[6 + i] = x[10 + i];
+            in[9 + i] = TANKS[k].r[i];
+            in[12 + i] = TANKS[k].C[3 * i];
+        }
+        k_out_tank(in, y + 18 + k);
+    }
+    return status;
+}
+
 int three_tank_mass_matrix(const double *x, const double *p, double *M)
 {
     double blk[NBLK];

@@ -247,6 +247,9 @@ extern const double three_tank_initial_state[THREE_TANK_NX];
 int three_tank_xdot(const double *x, const double *u, const double *p, double *xdot);
 /* Outputs y = g(x, u, p) (energies, momenta, CoM, bob kinematics, specific forces). */
 int three_tank_outputs(const double *x, const double *u, const double *p, double *y);
+/* Only y's specific force f_S, angular acceleration domega_S and the tanks' a_axial (the
+ * runtime's slosh laws need no more), the other entries untouched; cheaper than outputs. */
+int three_tank_accelerations(const double *x, const double *u, const double *p, double *y);
 /* Dense mass matrix M (N_SPEEDS x N_SPEEDS, row major) and forcing f: M * speeds_dot = f. */
 int three_tank_mass_matrix(const double *x, const double *p, double *M);
 int three_tank_forcing(const double *x, const double *u, const double *p, double *f);

@@ -27,6 +27,7 @@
 
 int SL_FN(xdot)(const double *x, const double *u, const double *p, double *xdot);
 int SL_FN(outputs)(const double *x, const double *u, const double *p, double *y);
+int SL_FN(accelerations)(const double *x, const double *u, const double *p, double *y);
 
 /* sl_advance return flags (>= 0) and errors (< 0) */
 #define SL_RECORD 1 /* a sample is due: the step count reached a multiple of sample_every */
@@ -276,24 +277,30 @@ static int rhs(sl_sim *s, double t, const double *x, const double *masses,
     return SL_FN(xdot)(x, s->wu, params, xdot) != 0 ? SL_ERR_SINGULAR : 0;
 }
 
-/* outputs at the current state, with the flows of the current masses (Simulation._outputs) */
-int sl_outputs(sl_sim *s)
+/* outputs at the current state, with the flows of the current masses (Simulation._outputs);
+ * full = 0: only those the slosh laws read (f_S, domega_S, a_axial), where nobody else will
+ * see y before the next full evaluation */
+static int outputs(sl_sim *s, int full)
 {
     double *mdot = s->wm;
+    int rc;
     if (s->commands_changed) { /* new commands (or the first call): thrust once */
         s->commands_changed = 0;
         thrust(s);
     }
     mass_flow(s, s->masses, mdot);
     taylor_check(s, s->masses);
-    int rc;
     params_at(s, s->masses, mdot, s->p, 1);
     memcpy(s->mdot_p, mdot, sizeof(double) * (size_t)s->nt);
     s->p_version = s->taylor_version;
     if ((rc = external(s, s->t, s->x)) != 0) return rc;
     inputs(s, s->x, s->u);
-    return SL_FN(outputs)(s->x, s->u, s->p, s->y) != 0 ? SL_ERR_SINGULAR : 0;
+    rc = full ? SL_FN(outputs)(s->x, s->u, s->p, s->y)
+              : SL_FN(accelerations)(s->x, s->u, s->p, s->y);
+    return rc != 0 ? SL_ERR_SINGULAR : 0;
 }
+
+int sl_outputs(sl_sim *s) { return outputs(s, 1); }
 
 /* --- slosh laws (runtime/slosh_laws.py) ----------------------------------------------------- */
 static double gamma_of(sl_sim *s, int j, const double *a_lt)
@@ -527,14 +534,14 @@ int sl_advance(sl_sim *s)
 {
     const double t_done = s->t_end - 1e-12 * fmax(1.0, fabs(s->t_end));
     for (;;) {
-        int i, rc, flags = 0;
+        int i, rc, full, flags = 0;
         double hk, mmax, nq;
         if (!(s->t < t_done)) return SL_DONE;
         if (s->t >= s->next_gnc - s->gnc_tol && !s->gnc_done) {
             s->gnc_done = 1;
             return SL_GNC;
         }
-        if (s->commands_changed && (rc = sl_outputs(s)) != 0) /* the outputs the laws see */
+        if (s->commands_changed && (rc = outputs(s, 0)) != 0) /* what the laws see */
             return rc;
         if (check_flameout(s)) thrust(s);
         laws_update(s);
@@ -557,12 +564,14 @@ int sl_advance(sl_sim *s)
         for (i = 3; i < 7; ++i) s->x[i] /= nq;
         for (i = 0; i < s->nx; ++i)
             if (!isfinite(s->x[i])) return SL_ERR_NONFINITE;
-        if ((rc = sl_outputs(s)) != 0) return rc;
         ++s->k;
-        if (s->k % s->sample_every == 0 || s->t >= s->t_end - 1e-12) {
-            flags |= SL_RECORD;
-            sl_record(s);
-        }
+        if (s->k % s->sample_every == 0 || s->t >= s->t_end - 1e-12) flags |= SL_RECORD;
+        /* all outputs where Python reads them: a sample, the stop condition, the GNC or the
+         * end next; else only what the laws read */
+        full = flags || s->stop_cb != NULL || !(s->t < t_done)
+               || s->t >= s->next_gnc - s->gnc_tol || s->ev_count + s->n_ltank > s->ev_cap;
+        if ((rc = outputs(s, full)) != 0) return rc;
+        if (flags & SL_RECORD) sl_record(s);
         if (s->stop_cb != NULL) { /* the scenario's stop condition, at every step */
             rc = s->stop_cb(s->t);
             if (rc < 0) return SL_ERR_CALLBACK;

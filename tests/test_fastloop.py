@@ -1,0 +1,239 @@
+"""The C step loop (engine "c", runtime/fastloop.py) against the Python loop (runtime/simulate.py).
+
+Both run the same algorithm, so on the same scenario they must give the same samples, runtime
+channels, events, monitor figures and propellant use, to rounding: every test runs a scenario
+with both engines and compares everything they report. The scenarios cover what the C loop
+implements: draining with tanks running dry in series (shortened steps), flame-out, the
+correlation damping (held), scheduled suppression with restart values, automatic suppression
+with the CoM override, the hold torque, thrust with TVC and RCS commands from a 50 Hz Python
+GNC, time signals, environment hooks and stop conditions called back from C.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from generator.schema import InputError
+from runtime.bench import bench_scenario
+from runtime.scenario import load_scenario, scenario_from_document
+from runtime.simulate import Simulation
+from runtime.slosh_laws import AutoSuppression
+
+from .test_scenario import ROOT, SCENARIOS
+
+RTOL = 1e-8  # of each channel's largest magnitude (the loops differ by rounding only)
+
+
+def run_both(make):
+    """Results of the Python and the C loop for the scenario built by make(engine)."""
+    out = []
+    for engine in ("python", "c"):
+        sc = make()
+        sc.engine = engine
+        out.append(Simulation(sc).run())
+    return out
+
+
+def assert_same(rp, rc) -> None:
+    assert rc.info["engine"] == "c" and rp.info["engine"] == "python"
+    assert len(rp.t) == len(rc.t) > 1
+    np.testing.assert_allclose(rc.t, rp.t, rtol=0, atol=1e-9)
+    for name in ("x", "y", "e"):
+        a, b = np.array(getattr(rp, name)), np.array(getattr(rc, name))
+        scale = np.maximum(np.abs(a).max(axis=0), 1e-6)
+        err = np.abs(a - b) / scale
+        worst = np.unravel_index(np.argmax(err), err.shape)
+        assert err.max() <= RTOL, f"{name}[{worst}] differs by {err.max():.3g} of its scale"
+    assert [(round(t, 9), w, e) for t, w, e in rc.events] == \
+        [(round(t, 9), w, e) for t, w, e in rp.events]
+    for a, b in zip(rp.info["monitor"], rc.info["monitor"], strict=True):
+        for key in a:
+            if key == "t_max_angle":  # a tie of nearly equal angles on consecutive steps
+                assert abs(b[key] - a[key]) <= rp.info["step"] * 1.001, a["mode"]
+            elif key != "mode":
+                assert b[key] == pytest.approx(a[key], rel=1e-9, abs=1e-12), (a["mode"], key)
+    assert rc.info["stopped"] == rp.info["stopped"]
+    assert rc.info["flameout"].keys() == rp.info["flameout"].keys()
+    for k, t in rp.info["flameout"].items():
+        assert rc.info["flameout"][k] == pytest.approx(t, abs=1e-9)
+    np.testing.assert_allclose(rc.info["propellant_used"], rp.info["propellant_used"],
+                               rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("name, duration", [
+    ("one_tank_thrust", 5.0),  # constant signals, hinge damping
+    ("one_tank_python_input", 10.0),  # a time signal from Python, called at the RK4 stages
+    ("three_tank_tumble", 5.0),  # free tumble, several tanks
+    ("alina_like_coast", 6.0),  # the ALINA-like vehicle, correlation damping
+])
+def test_shipped_scenarios_agree(name, duration):
+    def make():
+        sc = load_scenario(SCENARIOS / f"{name}.yaml")
+        sc.duration = duration
+        return sc
+
+    assert_same(*run_both(make))
+
+
+def test_gnc_environment_stop_agree():
+    """ALINA terminal descent: the Python GNC at 20 Hz (TVC, throttle, RCS), the Moon's
+    gravity from the environment hook at every stage and the touchdown stop condition."""
+    def make():
+        sc = load_scenario(SCENARIOS / "alina_terminal.yaml")
+        sc.duration, sc.sample_every = 12.0, 10
+        t_stop = sc.t0 + 7.255  # off the sample grid
+        sc.stop = lambda t, x, y, model: t >= t_stop
+        return sc
+
+    rp, rc = run_both(make)
+    assert_same(rp, rc)
+    assert np.ptp(np.array(rc.e)[:, -1]) > 1.0  # the GNC throttled the engine
+    assert rc.info["stopped"] and rc.t[-1] - rc.t[0] == pytest.approx(7.26)
+
+
+def test_drain_suppression_and_restart_agree():
+    """Upper tanks loaded light run dry during the run (steps shortened to land on it, the
+    empty tanks suppressed), a suppression window with restart values releases mid-run."""
+    def make():
+        sc = bench_scenario(14.0, window=(2.0, 5.0))
+        sc.loads = {"UOT1": 3.0, "UOT2": 3.0, "UFT1": 2.0, "UFT2": 2.0}
+        return sc
+
+    rp, rc = run_both(make)
+    assert_same(rp, rc)
+    kinds = {(tank, what) for _t, tank, what in rc.events}
+    assert ("UOT1", "release") in kinds and ("UFT1", "suppress") in kinds
+    masses = np.array(rc.e)[:, :4]  # UOT1, BOT1, UOT2, BOT2
+    assert masses[-1, 0] == 0.0 and masses[-1, 1] < masses[0, 1]  # series drain switched
+
+
+def test_flameout_agrees():
+    """Every tank nearly empty: the engine flames out, the thrust goes to zero."""
+    def make():
+        sc = bench_scenario(4.0, window=(50.0, 60.0))
+        sc.loads = {n: 0.4 for n in ("UOT1", "UOT2", "UFT1", "UFT2", "BOT1", "BOT2", "BFT1",
+                                     "BFT2")}
+        return sc
+
+    rp, rc = run_both(make)
+    assert_same(rp, rc)
+    assert "main" in rc.info["flameout"]
+    assert np.array(rc.e)[-1, -1] == 0.0
+
+
+def test_auto_suppression_and_com_override_agree():
+    """Coast (auto suppression below 0.5 m/s^2 with a CoM override), then thrust: release
+    above 0.8 m/s^2; the hold torque acts on the suppressed pendula under RCS torques."""
+    def make():
+        sc = bench_scenario(6.0, window=(50.0, 60.0))
+        sc.auto = AutoSuppression(0.5, 0.8, ("BOT1", "BFT1"))
+        sc.com_override = {"BOT1": 0.3}
+
+        def gnc(_m, _s, _o):
+            def controller(t, view):
+                on = t >= 2.0
+                return {"throttle": {"main": 0.8 if on else 0.0},
+                        "thrusters": {"rcs": [0.0 if on else 1.0, 0.0, 0.0, 0.5, 0.0, 0.0,
+                                              0.0, 0.0]}}
+            return controller
+
+        sc.gnc = gnc
+        return sc
+
+    rp, rc = run_both(make)
+    assert_same(rp, rc)
+    events = [(tank, what) for _t, tank, what in rc.events]
+    assert ("BOT1", "suppress") in events and ("BOT1", "release") in events
+
+
+def test_callisto_flight_agrees():
+    """CALLISTO-like: aerodynamics from the environment hook, capsule tanks, fins."""
+    def make():
+        sc = load_scenario(SCENARIOS / "callisto_rtls.yaml")
+        sc.duration = 8.0
+        return sc
+
+    assert_same(*run_both(make))
+
+
+def test_callback_exception_propagates():
+    sc = load_scenario(SCENARIOS / "alina_terminal.yaml")
+    sc.duration, sc.engine = 1.0, "c"
+
+    def env(_m, _s, _o):
+        def f(t, x):
+            if t > 0.5:
+                raise RuntimeError("environment failed on purpose")
+            return {}
+        return f
+
+    sc.environment = env
+    with pytest.raises(RuntimeError, match="on purpose"):
+        Simulation(sc).run()
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_gnc_commands_unknown_engine(engine):
+    sc = bench_scenario(0.1)
+    sc.engine = engine
+    sc.gnc = lambda _m, _s, _o: (lambda t, view: {"throttle": {"mian": 0.5}})
+    with pytest.raises(ValueError, match="throttle for unknown engine 'mian'"):
+        Simulation(sc).run()
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_wrong_thruster_count(engine):
+    sc = bench_scenario(0.1)
+    sc.engine = engine
+    sc.gnc = lambda _m, _s, _o: (lambda t, view: {"thrusters": {"rcs": [1.0, 0.0]}})
+    with pytest.raises(ValueError, match="got 2 levels: expected 8"):
+        Simulation(sc).run()
+
+
+def test_scenario_file_engine(tmp_path):
+    doc = yaml.safe_load((SCENARIOS / "one_tank_thrust.yaml").read_text())
+    doc["vehicle"] = str(ROOT / "vehicles" / "one_tank.yaml")
+    assert scenario_from_document({**doc, "engine": "c"}, tmp_path / "s.yaml").engine == "c"
+    with pytest.raises(InputError, match="engine"):
+        scenario_from_document({**doc, "engine": "fortran"}, tmp_path / "s.yaml")
+    with pytest.raises(InputError, match="fixed-step RK4"):
+        scenario_from_document({**doc, "engine": "c", "integrator": "adaptive"},
+                               tmp_path / "s.yaml")
+
+
+@pytest.mark.parametrize("name", ["one_tank", "three_tank", "alina_like", "callisto_like"])
+def test_accelerations_equal_outputs(model_of, name):
+    """<name>_accelerations (what the C loop evaluates where nobody reads y) gives the same
+    f_S, domega_S and a_axial as <name>_outputs, and leaves the rest of y alone."""
+    import ctypes
+
+    from .conftest import random_point
+
+    model = model_of(name, "c")
+    dp = ctypes.POINTER(ctypes.c_double)
+    fn = model._lib[f"{model.name}_accelerations"]
+    fn.argtypes = [dp, dp, dp, dp]
+    rng = np.random.default_rng(7)
+    lo, hi = model.index("y", "f_S_x"), 18 + len(model.tanks)
+    for _ in range(20):
+        x, u, p = random_point(model, rng)
+        y_full = model.outputs_at(x, u, p)
+        y = np.full(model.ny, 1234.5)
+        args = [np.ascontiguousarray(v, dtype=float) for v in (x, u, p)]
+        assert fn(*(a.ctypes.data_as(dp) for a in args), y.ctypes.data_as(dp)) == 0
+        np.testing.assert_allclose(y[lo:hi], y_full[lo:hi], rtol=1e-12,
+                                   atol=1e-12 * np.abs(y_full[lo:hi]).max())
+        assert np.all(y[:lo] == 1234.5) and np.all(y[hi:] == 1234.5)
+
+
+def test_cli_engine(tmp_path):
+    from .test_scenario import cli
+
+    res = cli("simulate", str(SCENARIOS / "one_tank_thrust.yaml"), "--engine", "c", "--out",
+              str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    assert "c loop" in res.stdout
+    res = cli("simulate", str(SCENARIOS / "one_tank_thrust.yaml"), "--engine", "rust")
+    assert res.returncode == 2 and "invalid choice" in res.stderr
