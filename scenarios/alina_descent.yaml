@@ -24,6 +24,7 @@ description: "ALINA-like powered descent from 15 km to touchdown, closed loop (M
 vehicle: ../vehicles/alina_like.yaml
 backend: c
 integrator: rk4
+engine: c               # the step loop in C (same results as engine: python, ~10x faster)
 duration: 1500.0        # s, upper bound: the run stops at touchdown
 step: 0.01              # s, 100 Hz fixed-step RK4
 sample_every: 10        # record every 0.1 s

@@ -10,6 +10,7 @@ description: "ALINA-like final approach and landing from 2.6 km, closed loop (MC
 vehicle: ../vehicles/alina_like.yaml
 backend: c
 integrator: rk4
+engine: c               # the step loop in C (same results as engine: python, ~10x faster)
 start_time: 1055.4      # s, on the clock of alina_descent.yaml
 duration: 400.0         # s, upper bound: the run stops at touchdown
 step: 0.01              # s, 100 Hz fixed-step RK4

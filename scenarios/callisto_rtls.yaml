@@ -9,6 +9,7 @@ vehicle: ../vehicles/callisto_like.yaml
 description: "CALLISTO-like RTLS: ascent, boostback, aero descent, landing burn (closed loop)"
 backend: c
 integrator: rk4
+engine: c               # the step loop in C (same results as engine: python, ~10x faster)
 step: 0.02            # s: slosh ~1 Hz, attitude loop ~2 rad/s, GNC period 2 steps
 sample_every: 5       # record every 0.1 s
 duration: 200.0       # s: upper bound; the touchdown stop condition ends the run (~172 s)
