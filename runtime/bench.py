@@ -9,8 +9,10 @@ measured in the same run, as a ratio ours / baseline. Issue 7 targets in bracket
   baseline: CasADi-generated C of the reference M and f with CasADi's dense LDL solve
   (the reference derivation's own C, with the block solve, is shown too);
 - integration: 600 s at 100 Hz of fixed-step RK4 in C (the generated rk4_step in a C loop,
-  inputs held) [<= 0.5 s]; and the Python-driven loop (runtime.simulate: slosh laws,
-  draining, a 50 Hz GNC callback) for 6 s, scaled to 600 s [<= 1 s];
+  inputs held) [<= 0.5 s]; and the Python-driven descent (bench_scenario: slosh laws with the
+  correlation damping, draining through series tanks, a suppression window with restart, a
+  50 Hz Python GNC on the TVC) with the C loop (engine "c", 600 s, best of 3) [<= 1 s];
+  baseline the Python loop (engine "python", 6 s scaled to 600 s);
 - scaling with K = 1, 2, 4, 8, 16, 32 tanks of 3 modes: generation time, C size, xdot time,
   with the reference derivation as baseline where it finishes in reasonable time (K <= 8).
 
@@ -321,7 +323,8 @@ def main() -> int:
         loop_ref = c_rk4_loop(m_ref)
         loop_base = 4 * 60000 * us_ldl * 1e-6
         py6, _ = python_loop(6.0, engine="python")
-        fast = min(python_loop(600.0, engine="c")[0] for _ in range(2))
+        fast_runs = [python_loop(600.0, engine="c")[0] for _ in range(3)]
+        fast = min(fast_runs)
         out["integration_600s"] = {
             "c_rk4_ours_s": loop_c, "c_rk4_reference_derivation_s": loop_ref,
             "baseline_casadi_ldl_estimate_s": loop_base, "ratio": _ratio(loop_c, loop_base),
@@ -332,7 +335,7 @@ def main() -> int:
               f"baseline 240000 x LDL xdot = {loop_base:.3f} s; ratio "
               f"{_ratio(loop_c, loop_base):.3f}  [target <= 0.5 s]\n"
               f"  Python-driven (slosh laws, draining, suppression, 50 Hz Python GNC), C loop: "
-              f"{fast:.3f} s (best of 2); baseline the Python loop {100 * py6:.2f} s (6 s "
+              f"{fast:.3f} s (best of 3; runs {', '.join(f'{v:.3f}' for v in fast_runs)}); baseline the Python loop {100 * py6:.2f} s (6 s "
               f"simulated in {py6:.2f} s, x100); ratio {_ratio(fast, 100 * py6):.4f}  "
               f"[target <= 1 s]", flush=True)
 

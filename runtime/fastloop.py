@@ -16,6 +16,7 @@ The C struct is written from FIELDS below, so its C and ctypes layouts cannot dr
 from __future__ import annotations
 
 import ctypes
+import gc
 import hashlib
 import math
 import os
@@ -386,9 +387,16 @@ class FastLoop:
 
     # --- the loop -----------------------------------------------------------------------------
     def run(self, progress=None) -> Results:
-        # numpy's BLAS threads would spin on the other core between the GNC's small calls
-        with serial_blas():
-            return self._run(progress)
+        # numpy's BLAS threads would spin on the other core between the GNC's small calls;
+        # the cyclic garbage collector would rescan the growing sample lists (no cycles made)
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            with serial_blas():
+                return self._run(progress)
+        finally:
+            if enabled:
+                gc.enable()
 
     def _run(self, progress) -> Results:
         from runtime.simulate import initial_state
