@@ -328,16 +328,17 @@ def main() -> int:
         out["integration_600s"] = {
             "c_rk4_ours_s": loop_c, "c_rk4_reference_derivation_s": loop_ref,
             "baseline_casadi_ldl_estimate_s": loop_base, "ratio": _ratio(loop_c, loop_base),
-            "target_c_s": 0.5, "python_driven_s": fast,
+            "target_c_s": 0.5, "python_driven_s": fast, "python_driven_runs_s": fast_runs,
             "python_driven_python_engine_s": 100 * py6,
             "python_driven_ratio": _ratio(fast, 100 * py6), "target_python_s": 1.0}
+        runs = ", ".join(f"{v:.3f}" for v in fast_runs)
         print(f"  pure C RK4: ours {loop_c:.3f} s; reference derivation's C {loop_ref:.3f} s; "
               f"baseline 240000 x LDL xdot = {loop_base:.3f} s; ratio "
               f"{_ratio(loop_c, loop_base):.3f}  [target <= 0.5 s]\n"
               f"  Python-driven (slosh laws, draining, suppression, 50 Hz Python GNC), C loop: "
-              f"{fast:.3f} s (best of 3; runs {', '.join(f'{v:.3f}' for v in fast_runs)}); baseline the Python loop {100 * py6:.2f} s (6 s "
-              f"simulated in {py6:.2f} s, x100); ratio {_ratio(fast, 100 * py6):.4f}  "
-              f"[target <= 1 s]", flush=True)
+              f"{fast:.3f} s (best of 3; runs {runs}); baseline the Python loop "
+              f"{100 * py6:.2f} s (6 s simulated in {py6:.2f} s, x100); ratio "
+              f"{_ratio(fast, 100 * py6):.4f}  [target <= 1 s]", flush=True)
 
     print("scaling, K tanks of 3 modes (ours; baseline = reference derivation, K <= "
           f"{BASELINE_MAX_K}) ...", flush=True)

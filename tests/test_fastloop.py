@@ -175,20 +175,15 @@ def test_callback_exception_propagates():
 
 
 @pytest.mark.parametrize("engine", ["python", "c"])
-def test_gnc_commands_unknown_engine(engine):
+@pytest.mark.parametrize("command, message", [
+    ({"throttle": {"mian": 0.5}}, "throttle for unknown engine 'mian'"),
+    ({"thrusters": {"rcs": [1.0, 0.0]}}, "got 2 levels: expected 8"),
+])
+def test_bad_gnc_commands(engine, command, message):
     sc = bench_scenario(0.1)
     sc.engine = engine
-    sc.gnc = lambda _m, _s, _o: (lambda t, view: {"throttle": {"mian": 0.5}})
-    with pytest.raises(ValueError, match="throttle for unknown engine 'mian'"):
-        Simulation(sc).run()
-
-
-@pytest.mark.parametrize("engine", ["python", "c"])
-def test_wrong_thruster_count(engine):
-    sc = bench_scenario(0.1)
-    sc.engine = engine
-    sc.gnc = lambda _m, _s, _o: (lambda t, view: {"thrusters": {"rcs": [1.0, 0.0]}})
-    with pytest.raises(ValueError, match="got 2 levels: expected 8"):
+    sc.gnc = lambda _m, _s, _o: (lambda t, view: command)
+    with pytest.raises(ValueError, match=message):
         Simulation(sc).run()
 
 

@@ -1296,6 +1296,23 @@ int three_tank_xdot(const double *x, const double *u, const double *p, double *x
     return status;
 }
 
+/* a_axial of every tank from y's f_S and domega_S and the rates in x */
+static void axial_forces(const double *x, double *y)
+{
+    double in[15];
+    int i, k;
+    for (k = 0; k < NT; ++k) {
+        for (i = 0; i < 3; ++i) {
+            in[i] = y[12 + i];
+            in[3 + i] = y[15 + i];
+            in[6 + i] = x[10 + i];
+            in[9 + i] = TANKS[k].r[i];
+            in[12 + i] = TANKS[k].C[3 * i];
+        }
+        k_out_tank(in, y + 18 + k);
+    }
+}
+
 int three_tank_outputs(const double *x, const double *u, const double *p, double *y)
 {
     double kin[7], udot[THREE_TANK_N_SPEEDS];
@@ -1338,25 +1355,16 @@ int three_tank_outputs(const double *x, const double *u, const double *p, double
         in[35 + i] = udot[i];
     }
     k_out_hub(in, y);
-    for (k = 0; k < NT; ++k) {
-        for (i = 0; i < 3; ++i) {
-            in[i] = y[12 + i];
-            in[3 + i] = y[15 + i];
-            in[6 + i] = x[10 + i];
-            in[9 + i] = TANKS[k].r[i];
-            in[12 + i] = TANKS[k].C[3 * i];
-        }
-        k_out_tank(in, y + 18 + k);
-    }
+    axial_forces(x, y);
     return status;
 }
 
 int three_tank_accelerations(const double *x, const double *u, const double *p, double *y)
 {
-    double kin[7], udot[THREE_TANK_N_SPEEDS], hub[19], head[9], in[15];
+    double kin[7], udot[THREE_TANK_N_SPEEDS], hub[19], head[9];
     const int status = speeds_dot(x, u, p, kin, udot);
     const double *v = head, *w = head + 3, *g = head + 6;  /* v, w, g_S */
-    int i, k;
+    int i;
     hub_terms(x, u, hub, head);
     /* f_S = dv + w x v - g_S (as k_out_hub), domega */
     y[12] = udot[0] + (w[1] * v[2] - w[2] * v[1]) - g[0];
@@ -1365,16 +1373,7 @@ int three_tank_accelerations(const double *x, const double *u, const double *p, 
     for (i = 0; i < 3; ++i) {
         y[15 + i] = udot[3 + i];
     }
-    for (k = 0; k < NT; ++k) {
-        for (i = 0; i < 3; ++i) {
-            in[i] = y[12 + i];
-            in[3 + i] = y[15 + i];
-            in[6 + i] = x[10 + i];
-            in[9 + i] = TANKS[k].r[i];
-            in[12 + i] = TANKS[k].C[3 * i];
-        }
-        k_out_tank(in, y + 18 + k);
-    }
+    axial_forces(x, y);
     return status;
 }
 
