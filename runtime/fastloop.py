@@ -95,6 +95,10 @@ def header() -> str:
 def compile_loop(model) -> Path:
     """The model's C with the loop and the table evaluation, one cached shared library."""
     src = model.folder / f"{model.name}_model.c"
+    if f"{model.name}_accelerations(" not in src.read_text():
+        raise ModelError(f"{src}: generated before the C loop existed (no "
+                         f"{model.name}_accelerations); regenerate it with "
+                         "`python -m generator build`")
     text = header()
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
     inc = LIB_CACHE / f"fastloop-{digest}"
