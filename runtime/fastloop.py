@@ -134,6 +134,7 @@ class FastLoop:
         self.lib.sl_record.restype = None
         tanks = [t.name for t in spec.tanks]
         nt, nm = len(tanks), len(sim.modes)
+        self._nt = nt
         a: dict[str, np.ndarray] = {}
         s = SimStruct()
         s.nx, s.nu, s.np, s.ny, s.nt, s.nm = m.nx, m.nu, m.np, m.ny, nt, nm
@@ -384,7 +385,7 @@ class FastLoop:
     def _gnc(self, t: float) -> None:
         a = self.a
         sim = self.sim
-        cmd = sim._gnc_update(t, a["x"], a["y"], a["masses"])
+        cmd = sim._gnc_update(t, a["x"], a["y"], a["masses"][: self._nt])
         self._commands(cmd)
         if "force_S" in cmd or "torque_S" in cmd:
             self._extra()
@@ -407,8 +408,8 @@ class FastLoop:
 
         sim, sc, m, s, a = self.sim, self.sim.sc, self.sim.model, self.s, self.a
         a["x"][:] = initial_state(m, sc, sim.spec)
-        a["masses"][:] = sim.mci.initial_masses()
-        nt = len(sim.spec.tanks)
+        nt = len(sim.spec.tanks)  # (empty arrays are passed to C as one dummy element)
+        a["masses"][:nt] = sim.mci.initial_masses()
         res = Results(m.name, m.states, m.outputs, extra_names=sim.extra_names())
         say = progress or (lambda frac: None)
         s.t, s.t_end = sc.t0, sc.t0 + sc.duration

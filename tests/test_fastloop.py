@@ -232,3 +232,21 @@ def test_cli_engine(tmp_path):
     assert "c loop" in res.stdout
     res = cli("simulate", str(SCENARIOS / "one_tank_thrust.yaml"), "--engine", "rust")
     assert res.returncode == 2 and "invalid choice" in res.stderr
+
+
+@pytest.mark.parametrize("tanks", [
+    [],  # a bare hub: no tank arrays at all
+    [{"name": "t1", "position": [0.5, 0.0, 0.0], "fluid": "water", "slosh_modes": 1,
+      "fixed": {"mass": 50.0, "height": 0.1},
+      "modes": [{"mass": 20.0, "length": 0.3, "hinge_height": 0.5}]}],  # constant tank
+])
+def test_small_vehicles_agree(make_sim, tanks):
+    doc = {"name": f"small{len(tanks)}", "tanks": tanks,
+           "dry": {"mass": 500.0, "com": [0.9, 0.0, 0.0], "inertia": [300.0, 400.0, 400.0]}}
+    out = []
+    for engine in ("python", "c"):
+        sim = make_sim(doc, duration=2.0, engine=engine,
+                       force_S=lambda t: np.array([100.0 + 10.0 * t, 0.0, 0.0]),
+                       initial={"omega_SN_S_x": 0.02, "omega_SN_S_y": 0.03})
+        out.append(sim.run())
+    assert_same(*out)
