@@ -1,5 +1,6 @@
 /* The runtime's step loop in C: the same algorithm as runtime/simulate.py (Simulation.run),
- * step for step, so that Python is entered only at the GNC rate, at samples and at events.
+ * step for step, so that Python is entered only at the GNC rate, at samples and at events,
+ * and through callbacks where the Python loop runs user code (time signals, environment, stop).
  *
  * Per step, in this order (as the Python loop):
  *   flame-out checks; damping ratios (fixed, or the smooth-wall correlation held until a_x
@@ -9,7 +10,8 @@
  *   torques); mass flows; step shortened to a tank running dry; classical RK4 of the state and
  *   the liquid masses (parameters at the stages from a second-order Taylor expansion in the
  *   masses, renewed at taylor_refresh relative change; CoM override of suppressed tanks);
- *   quaternion renormalised; outputs at the step end.
+ *   quaternion renormalised; outputs at the step end (only f_S, domega_S and a_axial, what
+ *   the laws read, where Python will not see y before the next full evaluation).
  *
  * The struct sl_sim (sl_sim.h) is written by runtime/fastloop.py from its field list; every
  * array is owned by Python (numpy), sized as that list says. The model's functions are those
