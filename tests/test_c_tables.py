@@ -240,15 +240,24 @@ def test_correlation_damping(lib, model_name, spec, name):
         assert_close(c[:, None], py[:, None], f"damping {name} a={a}", masses)
 
 
-def test_damping_of_a_full_sphere_is_finite(lib):
-    """Where the Python raises (h >= 2R), the C keeps the clamp 2 - h/R >= 1e-300."""
-    tank = tank_of("alina_like", "UOT1")
+@pytest.mark.parametrize("vehicle, tank_name", [("alina_like", "UOT1"), ("callisto_like", "LOX")])
+def test_damping_of_a_full_tank_is_that_of_the_table_top(lib, vehicle, tank_name):
+    """A tank loaded to capacity (allowed) has no free surface, where the sphere correlation
+    diverges: both loops hold the mass at the table's highest fill, as the parameters."""
+    spec = VEHICLES[vehicle]
+    mci = MCI(spec, load_model(vehicle))
+    k = [t.name for t in spec.tanks].index(tank_name)
+    tank = spec.tanks[k]
     ti, td = pack_tank(tank)
-    nu, r, a = tank.fluid_props.viscosity, tank.geometry.radius, 9.81
-    base = 0.131 * (1e4 * nu / (np.sqrt(a) * (2.0 * r) ** 1.5)) ** 0.359
-    expected = base * (1.0 + 0.46e-300) / 1.46e-300 / (2.0 * np.pi)
-    got = lib.sl_correlation_damping(ti, td, a, gp.capacity(tank))
-    assert np.isfinite(got) and abs(got - expected) <= RTOL * expected
+    top = gp.parameter_table(tank).mass_range[1]
+    masses = np.ones(len(spec.tanks))
+    for m in (gp.capacity(tank), 0.5 * (top + gp.capacity(tank))):
+        masses[k] = m
+        full = mci.correlation_damping(tank_name, 9.81, masses)
+        masses[k] = top
+        assert full == mci.correlation_damping(tank_name, 9.81, masses)
+        assert 0.0 < full < 1.0
+        assert lib.sl_correlation_damping(ti, td, 9.81, m) == pytest.approx(full, rel=RTOL)
 
 
 def test_damping_zero_without_geometry_or_viscosity(lib):

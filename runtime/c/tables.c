@@ -360,6 +360,7 @@ double sl_correlation_damping(const int *ti, const double *td, double a, double 
     const double rho = td[SL_TD_DENSITY], nu = td[SL_TD_NU];
     if (shape == SL_SHAPE_NONE || !(nu > 0.0) || !(a > 0.0) || !(mass > 0.0))
         return 0.0;
+    mass = fmin(mass, td[SL_TD_HI]); /* held at the table's top, as MCI.correlation_damping */
     double h = sl_depth(shape, r, length, mass / rho);
     if (shape == SL_SHAPE_SPHERE || (shape == SL_SHAPE_CAPSULE && h < r))
         return damping_sphere(nu, a, r, h);
