@@ -146,9 +146,12 @@ def test_campaign_hook_reads_the_site_from_the_results(terminal) -> None:
     site = sim.controller.plan.site
     assert np.allclose(res.info["gnc"]["site_N"], site)
     m = touchdown_metrics(res)
-    chord = float(np.linalg.norm(res.x[-1][0:3] - site))  # short: arc = chord to 1e-6
+    # the chord between the surface points below the vehicle and at the site: 2 R sin(a/2),
+    # the arc R a to 1e-12 at these distances
+    r = res.x[-1][0:3]
+    chord = R_MOON * float(np.linalg.norm(r / np.linalg.norm(r) - site / np.linalg.norm(site)))
     assert m["landed"] and abs(m["touchdown_altitude_m"]) < 0.05
-    assert m["touchdown_position_error_m"] == pytest.approx(chord, rel=1e-3, abs=0.02)
+    assert m["touchdown_position_error_m"] == pytest.approx(chord, rel=1e-9)
     assert m["touchdown_vertical_speed_m_s"] < 0.0
 
 

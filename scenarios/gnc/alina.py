@@ -397,9 +397,10 @@ def touchdown_figures(x: np.ndarray, site: np.ndarray) -> dict:
     up = r / np.linalg.norm(r)
     C = C_NS(x[3:7])
     v = C @ x[7:10]
-    cos = float(up @ site) / float(np.linalg.norm(site))
-    return {
-        "position_error_m": R_MOON * math.acos(min(1.0, cos)),
+    s = site / np.linalg.norm(site)
+    return {  # the angle by atan2: acos loses all digits of an angle of ~1e-7 rad (0.2 m)
+        "position_error_m": R_MOON * math.atan2(float(np.linalg.norm(_cross(up, s))),
+                                                float(up @ s)),
         "altitude_m": float(np.linalg.norm(r)) - R_MOON,
         "vertical_speed_m_s": float(v @ up),
         "horizontal_speed_m_s": float(np.linalg.norm(v - (v @ up) * up)),
