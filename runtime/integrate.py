@@ -7,6 +7,7 @@ quaternion (x[3:7]) is renormalised after every fixed step; the adaptive integra
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -17,8 +18,11 @@ Sample = Callable[[float, np.ndarray], None]
 
 
 def normalize_quaternion(x: np.ndarray) -> np.ndarray:
+    """x with q_SN (x[3:7]) of unit norm; the norm summed in order, as the C loop does (BLAS
+    may sum otherwise and differ in the last bit)."""
     x = x.copy()
-    x[3:7] /= np.linalg.norm(x[3:7])
+    q = x[3:7]
+    q /= math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     return x
 
 

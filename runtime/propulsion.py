@@ -25,9 +25,9 @@ def rotate_direction(d0: np.ndarray, tvc: tuple[float, float]) -> np.ndarray:
     """Nominal thrust direction turned by the TVC angles: first about F_S y, then F_S z."""
     ay, az = tvc
     cy, sy, cz, sz = math.cos(ay), math.sin(ay), math.cos(az), math.sin(az)
-    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    return Rz @ Ry @ d0
+    # Rz(az) Ry(ay) d0 written out (as runtime/c/fastloop.c: the same numbers to the bit)
+    e0, e1, e2 = cy * d0[0] + sy * d0[2], d0[1], -sy * d0[0] + cy * d0[2]
+    return np.array([cz * e0 - sz * e1, sz * e0 + cz * e1, e2])
 
 
 @dataclass

@@ -23,7 +23,7 @@ from generator.layout import build_layout, nominal_parameters
 from generator.layout import initial_state as layout_initial_state
 from generator.spec import VehicleSpec
 from generator.vehicle import load_vehicle
-from runtime.integrate import rk4_step
+from runtime.integrate import normalize_quaternion, rk4_step
 from runtime.model import Model, load_model
 from runtime.propellant import MCI
 from runtime.propulsion import Commands, Propulsion
@@ -245,7 +245,7 @@ class Simulation:
             x, masses = z[: m.nx], z[m.nx:]
             masses[np.abs(masses) < 1e-9 * max(1.0, float(np.max(masses, initial=1.0)))] = 0.0
             masses = np.maximum(masses, 0.0)
-            x[3:7] /= np.linalg.norm(x[3:7])
+            x = normalize_quaternion(x)
             if not np.all(np.isfinite(x)):
                 raise FloatingPointError(f"state became non-finite at t = {t:.6g} s")
             y = self._outputs(t, x, masses)

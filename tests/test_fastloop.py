@@ -23,7 +23,7 @@ from runtime.slosh_laws import AutoSuppression
 
 from .test_scenario import ROOT, SCENARIOS
 
-RTOL = 1e-8  # of each channel's largest magnitude (the loops differ by rounding only)
+RTOL = 1e-10  # of each channel's largest magnitude (measured: <= 8e-11, from rounding only)
 
 
 def run_both(make):
@@ -53,7 +53,7 @@ def assert_same(rp, rc) -> None:
             if key == "t_max_angle":  # a tie of nearly equal angles on consecutive steps
                 assert abs(b[key] - a[key]) <= rp.info["step"] * 1.001, a["mode"]
             elif key != "mode":
-                assert b[key] == pytest.approx(a[key], rel=1e-9, abs=1e-12), (a["mode"], key)
+                assert b[key] == pytest.approx(a[key], rel=1e-11, abs=1e-14), (a["mode"], key)
     assert rc.info["stopped"] == rp.info["stopped"]
     assert rc.info["flameout"].keys() == rp.info["flameout"].keys()
     for k, t in rp.info["flameout"].items():
@@ -201,7 +201,8 @@ def test_scenario_file_engine(tmp_path):
 @pytest.mark.parametrize("name", ["one_tank", "three_tank", "alina_like", "callisto_like"])
 def test_accelerations_equal_outputs(model_of, name):
     """<name>_accelerations (what the C loop evaluates where nobody reads y) gives the same
-    f_S, domega_S and a_axial as <name>_outputs, and leaves the rest of y alone."""
+    f_S, domega_S and a_axial as <name>_outputs, to the bit (so the C loop keeps the Python
+    loop's numbers), and leaves the rest of y alone."""
     import ctypes
 
     from .conftest import random_point
@@ -218,8 +219,7 @@ def test_accelerations_equal_outputs(model_of, name):
         y = np.full(model.ny, 1234.5)
         args = [np.ascontiguousarray(v, dtype=float) for v in (x, u, p)]
         assert fn(*(a.ctypes.data_as(dp) for a in args), y.ctypes.data_as(dp)) == 0
-        np.testing.assert_allclose(y[lo:hi], y_full[lo:hi], rtol=1e-12,
-                                   atol=1e-12 * np.abs(y_full[lo:hi]).max())
+        np.testing.assert_array_equal(y[lo:hi], y_full[lo:hi])  # the same code
         assert np.all(y[:lo] == 1234.5) and np.all(y[hi:] == 1234.5)
 
 

@@ -1099,16 +1099,13 @@ static int cholesky6(const double *S, const double *r, double *a)
  * Cholesky, then the angle accelerations follow from k_pend_red's K and k0. O(NM).
  * generator/assemble.py runs the same steps for the CasADi backend.
  */
-static int speeds_dot(const double *x, const double *u, const double *p, double *kin,
-                      double *udot)
+static int speeds_dot_hub(const double *x, const double *u, const double *p, double *hub,
+                          double *head, double *udot)
 {
-    double hub[19], head[9], in[32], tri[21] = {0.0}, S[36], r[6], chk[2];
+    double in[32], tri[21] = {0.0}, S[36], r[6], chk[2];
     double keep[NM1][14];  /* per mode: K (2x6) and k0 (2) for the back substitution */
     int i, k, m;
     hub_terms(x, u, hub, head);
-    for (i = 0; i < 7; ++i) {
-        kin[i] = hub[i];
-    }
     for (i = 0; i < 6; ++i) {
         r[i] = u[i];  /* external force at the F_S origin and torque about it */
     }
@@ -1146,6 +1143,16 @@ static int speeds_dot(const double *x, const double *u, const double *p, double 
     return 0;
 }
 
+/* hub[19] (kinematic derivatives, g_S, C_NS) and head (v, w, g_S) stay with the caller */
+static int speeds_dot(const double *x, const double *u, const double *p, double *kin,
+                      double *udot)
+{
+    double hub[19], head[9];
+    const int status = speeds_dot_hub(x, u, p, hub, head, udot);
+    memcpy(kin, hub, 7 * sizeof(double));
+    return status;
+}
+
 int callisto_like_xdot(const double *x, const double *u, const double *p, double *xdot)
 {
     double kin[7], udot[CALLISTO_LIKE_N_SPEEDS];
@@ -1164,11 +1171,19 @@ int callisto_like_xdot(const double *x, const double *u, const double *p, double
     return status;
 }
 
-/* a_axial of every tank from y's f_S and domega_S and the rates in x */
-static void axial_forces(const double *x, double *y)
+/* f_S = dv + w x v - g_S, domega_S, and a_axial of every tank: one code for outputs and
+ * accelerations, so the two agree to the bit (k_out_hub gives f_S to rounding) */
+static void accel_outputs(const double *x, const double *head, const double *udot, double *y)
 {
+    const double *v = head, *w = head + 3, *g = head + 6;  /* v, w, g_S */
     double in[15];
     int i, k;
+    y[12] = udot[0] + (w[1] * v[2] - w[2] * v[1]) - g[0];
+    y[13] = udot[1] + (w[2] * v[0] - w[0] * v[2]) - g[1];
+    y[14] = udot[2] + (w[0] * v[1] - w[1] * v[0]) - g[2];
+    for (i = 0; i < 3; ++i) {
+        y[15 + i] = udot[3 + i];
+    }
     for (k = 0; k < NT; ++k) {
         for (i = 0; i < 3; ++i) {
             in[i] = y[12 + i];
@@ -1183,11 +1198,10 @@ static void axial_forces(const double *x, double *y)
 
 int callisto_like_outputs(const double *x, const double *u, const double *p, double *y)
 {
-    double kin[7], udot[CALLISTO_LIKE_N_SPEEDS];
+    double udot[CALLISTO_LIKE_N_SPEEDS];
     double hub[19], head[9], in[41], sums[11] = {0.0};
-    const int status = speeds_dot(x, u, p, kin, udot);
+    const int status = speeds_dot_hub(x, u, p, hub, head, udot);
     int i, k, m;
-    hub_terms(x, u, hub, head);
     for (i = 0; i < 9; ++i) {
         in[i] = head[i];
     }
@@ -1223,25 +1237,15 @@ int callisto_like_outputs(const double *x, const double *u, const double *p, dou
         in[35 + i] = udot[i];
     }
     k_out_hub(in, y);
-    axial_forces(x, y);
+    accel_outputs(x, head, udot, y);
     return status;
 }
 
 int callisto_like_accelerations(const double *x, const double *u, const double *p, double *y)
 {
-    double kin[7], udot[CALLISTO_LIKE_N_SPEEDS], hub[19], head[9];
-    const int status = speeds_dot(x, u, p, kin, udot);
-    const double *v = head, *w = head + 3, *g = head + 6;  /* v, w, g_S */
-    int i;
-    hub_terms(x, u, hub, head);
-    /* f_S = dv + w x v - g_S (as k_out_hub), domega */
-    y[12] = udot[0] + (w[1] * v[2] - w[2] * v[1]) - g[0];
-    y[13] = udot[1] + (w[2] * v[0] - w[0] * v[2]) - g[1];
-    y[14] = udot[2] + (w[0] * v[1] - w[1] * v[0]) - g[2];
-    for (i = 0; i < 3; ++i) {
-        y[15 + i] = udot[3 + i];
-    }
-    axial_forces(x, y);
+    double udot[CALLISTO_LIKE_N_SPEEDS], hub[19], head[9];
+    const int status = speeds_dot_hub(x, u, p, hub, head, udot);
+    accel_outputs(x, head, udot, y);
     return status;
 }
 
