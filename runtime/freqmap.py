@@ -37,7 +37,8 @@ def frequency_map(spec, fills: int = 40, accels=(1.0, 2.0, 3.0)) -> list[dict]:
             table = gp.parameter_table(tank)
             lo, hi = table.mass_range
             masses = np.linspace(lo, min(hi, cap), fills)
-            lengths = [table.evaluate(m)[0][4::3] for m in masses]  # l_i of every mode
+            i_l = [table.names.index(f"l{i}") for i in range(1, tank.n_modes + 1)]
+            lengths = [table.evaluate(m)[0][i_l] for m in masses]
         else:
             masses = np.array([gp.liquid_mass(tank)])
             lengths = [np.array([m.length for m in tank.modes])]

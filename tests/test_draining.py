@@ -183,6 +183,13 @@ def test_stage_parameters_match_the_table(fed_run):
         assert np.max(err[values]) < 1e-9, np.max(err[values])
         assert np.max(err[rate1]) < 1e-5, np.max(err[rate1])
         assert np.max(err[rate2]) < 5e-3, np.max(err[rate2])
+        # eq. (1) stays exact at the stage masses (the expansion is linear in it)
+        for k_t, t in enumerate(sim.spec.tanks):
+            if not t.drains:
+                continue
+            total = approx[sim.model.index("p", f"m0_{t.name}")] + sum(
+                approx[sim.model.index("p", f"m_{t.name}_{i}")] for i in range(1, t.n_modes + 1))
+            assert abs(total - m[k_t]) <= 1e-14 * m[k_t], t.name
     # beyond the tolerance the expansion is renewed from the table
     far = masses + mdot * 2.0 * tau
     renewed = sim.mci.step_params(far, mdot)
@@ -196,14 +203,18 @@ def test_held_correlation_damping_is_within_0_3_percent(make_sim):
     damping ratio stays within 0.3 % of the exact one."""
     sim = make_sim(fed_vehicle())
     masses = sim.mci.initial_masses()
-    names = [t.name for t in sim.spec.tanks]
-    worst, calls = 0.0, 0
+    worst, held_steps, renewed = 0.0, 0, 0
     for a in np.linspace(12.0, 4.0, 2000):
         masses = masses * (1.0 - 2e-4)
         for tank in ("U", "B", "F1"):
+            before = sim._gamma_held.get(tank)
             held = sim._correlation(tank, float(a), masses)
             exact = sim.mci.correlation_damping(tank, float(a), masses)
             worst = max(worst, abs(held / exact - 1.0))
-        calls += 1
+            if sim._gamma_held[tank] is before:
+                held_steps += 1
+            else:
+                renewed += 1
     assert 0.0 < worst < 3e-3, worst
-    assert len(names) == 4 and calls == 2000
+    # both branches ran: mostly held, renewed every ~5 steps (0.1 % mass at 0.02 % a step)
+    assert 3 <= renewed <= 3 * 500 and held_steps > 4 * renewed, (renewed, held_steps)

@@ -226,10 +226,14 @@ def test_accelerations_equal_outputs(model_of, name):
 def test_cli_engine(tmp_path):
     from .test_scenario import cli
 
-    res = cli("simulate", str(SCENARIOS / "one_tank_thrust.yaml"), "--engine", "c", "--out",
-              str(tmp_path))
-    assert res.returncode == 0, res.stderr
-    assert "c loop" in res.stdout
+    rows = {}
+    for engine in ("python", "c"):
+        res = cli("simulate", str(SCENARIOS / "one_tank_thrust.yaml"), "--engine", engine,
+                  "--out", str(tmp_path / engine))
+        assert res.returncode == 0, res.stderr
+        assert f"{engine} loop" in res.stdout
+        rows[engine] = (tmp_path / engine / "one_tank_thrust.csv").read_text()
+    assert rows["c"] == rows["python"] and rows["c"].count("\n") > 2000  # the same file
     res = cli("simulate", str(SCENARIOS / "one_tank_thrust.yaml"), "--engine", "rust")
     assert res.returncode == 2 and "invalid choice" in res.stderr
 

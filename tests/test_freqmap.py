@@ -8,7 +8,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 
@@ -52,16 +51,17 @@ def test_cylinder_frequencies_match_the_closed_form(tmp_path) -> None:
     assert fills[0] < 0.05 and fills[-1] > 0.95  # the whole table range
 
 
-def test_constant_tank_and_sqrt_scaling(tmp_path) -> None:
+def test_constant_tank_and_cylinder_lengths(tmp_path) -> None:
     rows = frequency_map(load_vehicle(_vehicle(tmp_path)), fills=5, accels=(1.0, 4.0))
     const = [r for r in rows if r["tank"] == "C"]
     assert [r["accel_m_s2"] for r in const] == [1.0, 4.0]
     assert const[0]["freq_hz"] == pytest.approx(math.sqrt(1.0 / 0.25) / (2 * math.pi))
-    by_key: dict = {}
+    # the pendulum length column on its own: l_n = R / (xi_n tanh(xi_n h / R)), flat bottom
     for r in rows:
-        by_key.setdefault((r["tank"], r["mode"], r["fill"]), {})[r["accel_m_s2"]] = r["freq_hz"]
-    ratios = [v[4.0] / v[1.0] for v in by_key.values()]
-    np.testing.assert_allclose(ratios, 2.0, rtol=1e-14)
+        if r["tank"] == "T":
+            xi = XI[r["mode"] - 1]
+            exact = R / (xi * math.tanh(xi * r["fill"] * LENGTH / R))
+            assert r["length_m"] == pytest.approx(exact, rel=1e-4), r
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:

@@ -79,7 +79,7 @@ def test_header_names_every_vector_entry(name):
     for kind, letter in (("states", "X"), ("inputs", "U"), ("params", "P"), ("outputs", "Y")):
         for i, n in enumerate(manifest[kind]):
             assert re.search(rf"#define {up}_{letter}_{n} {i}  /\* \[", header), (kind, n)
-        assert f"#define {up}_N{letter if letter != 'Y' else 'Y'}" in header or letter != "Y"
+        assert re.search(rf"#define {up}_N{letter} {len(manifest[kind])}  /\*", header), kind
 
 
 def test_bad_vehicle_file_cli_error(tmp_path):

@@ -101,6 +101,21 @@ def test_structured_equals_reference(pair, name, backend):
 
 
 @pytest.mark.parametrize("name", VEHICLES)
+def test_reference_c_equals_reference_casadi(pair, name):
+    """The template's reference branch (dense blocks, block solve) compiled and checked: the
+    bench's baseline C must be the same model as the reference CasADi functions."""
+    ref, _fast = pair(name)
+    ref_c = load_model(ref.folder, "c")
+    rng = np.random.default_rng(29)
+    for _ in range(4):
+        x, u, p = random_point(ref, rng, rates=True)
+        assert rel_err(ref_c.xdot(x, u, p), ref.xdot(x, u, p)) <= TOL
+        assert rel_err(ref_c.outputs_at(x, u, p), ref.outputs_at(x, u, p)) <= TOL
+        assert rel_err(ref_c.mass_matrix(x, p), ref.mass_matrix(x, p)) <= TOL
+        assert rel_err(ref_c.forcing(x, u, p), ref.forcing(x, u, p)) <= TOL
+
+
+@pytest.mark.parametrize("name", VEHICLES)
 def test_mass_matrix_blocks_equal_reference(pair, name):
     """Block by block (hub, coupling, pendulum), and the zero pattern of the arrowhead."""
     ref, fast = pair(name)
@@ -195,15 +210,15 @@ def test_kernels_are_vehicle_independent_and_manifest_records_costs(pair):
         assert set(man["c_function_bytes"]) >= {f"{man['name']}_{f}" for f in
                                                 ("xdot", "outputs", "mass_matrix", "forcing",
                                                  "rk4_step")}
-        assert set(man["casadi_nodes"]) == set(man["casadi_instructions"])
+        assert all(n > 0 for n in man["casadi_instructions"].values())
     # the per-call kernel cost grows with the vehicle, the kernels themselves do not
     assert man2["c_kernel_ops_per_call"]["xdot"] > man1["c_kernel_ops_per_call"]["xdot"]
-    json.dumps(man2)
 
 
 @pytest.mark.parametrize("k", [2, 4])
 def test_cost_is_linear_in_the_number_of_tanks(tmp_path, k):
-    """C size and the kernel cost per call: tanks of 3 modes each add the same amount."""
+    """C size and the CasADi instructions of xdot (measured on the generated function, not
+    the manifest's hand count): tanks of 3 modes each add the same amount."""
     def vehicle(n: int) -> dict:
         doc = yaml.safe_load((ROOT / "vehicles" / "three_tank.yaml").read_text())
         hyd = doc["tanks"][2]
@@ -220,19 +235,24 @@ def test_cost_is_linear_in_the_number_of_tanks(tmp_path, k):
         path.write_text(yaml.safe_dump(vehicle(n)))
         man = json.loads((build(path, tmp_path / "gen").out_dir / "manifest.json").read_text())
         sizes.append(man["code_bytes"][f"lin{n}_model.c"])
-        ops.append(man["c_kernel_ops_per_call"]["xdot"])
+        ops.append(man["casadi_instructions"]["xdot"])
     for series in (sizes, ops):
         per_tank_a = (series[1] - series[0]) / (k - 1)
         per_tank_b = (series[2] - series[1]) / k
         assert per_tank_b == pytest.approx(per_tank_a, rel=0.05), series
 
 
-def test_kernel_cache_gives_the_same_files(tmp_path):
-    """Kernels derived now, stored in an empty cache, or loaded from it: identical outputs."""
+def test_kernel_cache_gives_the_same_files(tmp_path, monkeypatch):
+    """Kernels derived now, stored in an empty cache, or loaded from it (deriving is then
+    forbidden): identical outputs."""
+    import generator.kernels as gk
+
     src = ROOT / "vehicles" / "three_tank.yaml"
     cache = tmp_path / "kernels"
     outs = []
     for i, kc in enumerate((None, cache, cache)):
+        if i == 2:
+            monkeypatch.setattr(gk, "derive_kernels", lambda: pytest.fail("derived again"))
         outs.append(build(src, tmp_path / f"gen{i}", force=True, kernel_cache=kc).out_dir)
         if kc is not None:
             assert len(list(cache.iterdir())) == 1  # one folder per generator version
