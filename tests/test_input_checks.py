@@ -98,8 +98,8 @@ def test_initial_loads_override_the_vehicle(make_sim) -> None:
 
 
 def test_suppression_window_starts_on_its_step(make_sim) -> None:
-    """300 steps of 0.01 s sum to 2.99999...: the window [3, 4) must start at step 300, and a
-    later automatic release must not re-apply this window's restart angles."""
+    """300 steps of 0.01 s sum to 2.99999...: the window [3, 4) must start at step 300 (not one
+    step late) and release at 4 s with its restart angle."""
     doc = copy.deepcopy(fed_vehicle())
     restart = {"U_1": (0.05, 0.0, 0.0, 0.0)}
     sim = make_sim(doc, duration=5.0, step=0.01, throttle={"main": 1.0}, ratio_default=0.01,
@@ -113,13 +113,14 @@ def test_suppression_window_starts_on_its_step(make_sim) -> None:
     assert abs(theta[k]) < 1e-4 and theta[k + 1] == pytest.approx(0.05, rel=1e-2)
 
 
-def _held_run(make_sim, hold: bool):
+def _held_run(make_sim, hold: bool, rate_deg_s: float):
     from runtime.scenario import constant
 
     sim = make_sim(fed_vehicle(), duration=3.0, step=0.01, throttle={"main": 1.0},
                    ratio_default=0.01, force_S=constant([0.0, 500.0, -300.0]),
                    torque_S=constant([0.0, 0.0, 0.0]),
-                   initial={"omega_SN_S_y": np.radians(4.0), "omega_SN_S_x": np.radians(2.0)},
+                   initial={"omega_SN_S_y": np.radians(rate_deg_s),
+                            "omega_SN_S_x": np.radians(rate_deg_s / 2)},
                    windows=[SuppressionWindow(("*",), 0.0, 100.0)])
     if not hold:
         sim.laws.tank_frames = {}
@@ -130,10 +131,12 @@ def _held_run(make_sim, hold: bool):
                if n.startswith(("theta_y_", "theta_z_")))
 
 
-def test_suppression_holds_neutral_under_lateral_load(make_sim) -> None:
-    """Lateral force, torque and body rates load the suppressed pendula sideways: the hold
-    torque keeps them within 0.01 deg of neutral; the spring alone does not."""
-    held = _held_run(make_sim, hold=True)
-    spring_only = _held_run(make_sim, hold=False)
-    assert held < np.radians(0.01), np.degrees(held)
-    assert spring_only > 5 * held and spring_only > np.radians(0.01), np.degrees(spring_only)
+@pytest.mark.parametrize("rate_deg_s", [4.0, 50.0])
+def test_suppression_holds_neutral_under_lateral_load(make_sim, rate_deg_s) -> None:
+    """Lateral force and body rates load the suppressed pendula sideways: the hold torque
+    keeps them within 0.002 deg of neutral (measured 0.0010 / 0.0013 deg at 4 / 50 deg/s);
+    the spring alone leaves them 100x further off (0.16 / 0.22 deg)."""
+    held = _held_run(make_sim, True, rate_deg_s)
+    spring_only = _held_run(make_sim, False, rate_deg_s)
+    assert held < np.radians(0.002), np.degrees(held)
+    assert spring_only > 100 * held, np.degrees(spring_only)
