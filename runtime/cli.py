@@ -32,17 +32,14 @@ def _progress_bar(label: str):
 
 def cmd_simulate(args) -> int:
     from runtime.model import load_model
-    from runtime.scenario import check_against_model, load_scenario
+    from runtime.scenario import check_against_model, load_scenario, set_engine
     from runtime.simulate import run
 
     sc = load_scenario(args.scenario)
     if args.backend:
         sc.backend = args.backend
     if args.engine:
-        if args.engine == "c" and sc.integrator != "rk4":
-            raise InputError(str(args.scenario), "integrator", sc.integrator,
-                             "rk4 with --engine c (the C loop is fixed-step RK4)")
-        sc.engine = args.engine
+        set_engine(sc, args.engine)
     model = load_model(sc.vehicle, backend=sc.backend)
     check_against_model(sc, model)
     res = run(sc, model, progress=_progress_bar(f"simulate {model.name}"))

@@ -33,6 +33,7 @@ from runtime import slosh_laws as sl
 from runtime.ctables import pack_tank
 from runtime.model import LIB_CACHE, ModelError, compile_shared
 from runtime.results import Results
+from runtime.simulate import GAMMA_REFRESH, initial_state
 
 C_DIR = Path(__file__).resolve().parent / "c"
 
@@ -113,10 +114,6 @@ def compile_loop(model) -> Path:
         src, extra_sources=(C_DIR / "fastloop.c", C_DIR / "tables.c", C_DIR / "tables.h", hdr),
         flags=(f"-DSL_MODEL={model.name}", f"-I{C_DIR}", f"-I{inc}"),
         name=f"{model.name}_fastloop")
-
-
-def _covers(w, tank: str) -> bool:
-    return tank in w.tanks or "*" in w.tanks
 
 
 class FastLoop:
@@ -247,7 +244,7 @@ class FastLoop:
         wins = laws.windows
         a["win_start"] = np.array([w.start for w in wins], dtype=float)
         a["win_stop"] = np.array([w.stop for w in wins], dtype=float)
-        a["win_covers"] = np.array([[_covers(w, n) for n in lts] for w in wins]).ravel()
+        a["win_covers"] = np.array([[w.covers(n) for n in lts] for w in wins]).ravel()
         a["win_restart"] = np.array([[w.restart.get(md.tag, (0.0,) * 4) for md in modes]
                                      for w in wins], dtype=float).ravel()
         s.n_win = len(wins)
@@ -261,8 +258,6 @@ class FastLoop:
         # constants of the Python modules (one source for both loops)
         s.g0, s.empty = rpr.G0, rpr.EMPTY
         s.floor_frac, s.taylor_refresh = rp.MODE_MASS_FLOOR, rp.TAYLOR_REFRESH
-        from runtime.simulate import GAMMA_REFRESH
-
         s.gamma_refresh_a, s.gamma_refresh_m = GAMMA_REFRESH
         s.omega_h = sl.SUPPRESS_OMEGA_H
         s.a_low, s.bound = laws.a_low, laws.monitor.bound
@@ -404,8 +399,6 @@ class FastLoop:
                 gc.enable()
 
     def _run(self, progress) -> Results:
-        from runtime.simulate import initial_state
-
         sim, sc, m, s, a = self.sim, self.sim.sc, self.sim.model, self.s, self.a
         a["x"][:] = initial_state(m, sc, sim.spec)
         nt = len(sim.spec.tanks)  # (empty arrays are passed to C as one dummy element)

@@ -45,10 +45,28 @@ class Commands:
 
 
 class Propulsion:
-    def __init__(self, propulsors: tuple[PropulsorSpec, ...], tank_names: list[str]):
+    def __init__(self, propulsors: tuple[PropulsorSpec, ...], tank_names: list[str],
+                 vehicle: str = "the vehicle"):
         self.specs = propulsors
+        self.vehicle = vehicle  # for messages
+        self._engines = {p.name: p for p in propulsors if p.kind == "engine"}
+        self._clusters = {p.name: p for p in propulsors if p.kind != "engine"}
         self.tank_index = {n: i for i, n in enumerate(tank_names)}
         self.flameout: dict[str, float] = {}  # propulsor -> time of flame-out
+
+    def command_problem(self, key: str, commands: dict) -> tuple[str, str, str] | None:
+        """(name, what was given, what was expected) of the first command that does not fit
+        the vehicle, else None: 'throttle' and 'tvc' name engines, 'thrusters' name clusters
+        with one level per unit. One rule for scenario files and GNC updates."""
+        known = self._clusters if key == "thrusters" else self._engines
+        for name, value in commands.items():
+            spec = known.get(name)
+            if spec is None:
+                kind = "a thruster cluster" if key == "thrusters" else "an engine"
+                return name, repr(name), f"{kind} of {self.vehicle}: {', '.join(known) or 'none'}"
+            if key == "thrusters" and len(value) != len(spec.units):
+                return name, repr(list(value)), f"{len(spec.units)} levels (one per thruster)"
+        return None
 
     def levels(self, cmd: Commands, spec: PropulsorSpec) -> np.ndarray:
         """Throttle level of every unit of `spec` (0 when off or flamed out)."""

@@ -148,10 +148,7 @@ def scenario_from_document(raw, path: str | Path) -> Scenario:
     sc.description = doc.string("description", "")
     sc.backend = doc.choice("backend", ("c", "casadi"), "c")
     sc.integrator = doc.choice("integrator", ("rk4", "adaptive"), "rk4")
-    sc.engine = doc.choice("engine", ("python", "c"), "python")
-    if sc.engine == "c" and sc.integrator != "rk4":
-        doc.fail("engine", "c", "engine 'python' with the adaptive integrator (the C loop "
-                 "is fixed-step RK4)")
+    set_engine(sc, doc.choice("engine", ("python", "c"), "python"))
     sc.duration = doc.number("duration", 10.0, positive=True)
     sc.t0 = doc.number("start_time", 0.0)
     sc.step = doc.number("step", 0.01, positive=True)
@@ -399,19 +396,25 @@ def apply_loads(sc: Scenario, spec):
     return replace(spec, tanks=tuple(tanks))
 
 
+def set_engine(sc: Scenario, engine: str) -> None:
+    """The step loop of a scenario (file key `engine`, or `--engine`): the C loop is
+    fixed-step RK4 only."""
+    if engine == "c" and sc.integrator != "rk4":
+        raise InputError(str(sc.source), "engine", repr(engine),
+                         "'python' with the adaptive integrator (the C loop is fixed-step RK4)")
+    sc.engine = engine
+
+
 def check_propulsion(sc: Scenario, spec) -> None:
     """The scenario's propulsion commands must name the vehicle's engines and clusters, with
-    one level per thruster of a cluster."""
-    engines = {p.name: p for p in spec.propulsion if p.kind == "engine"}
-    clusters = {p.name: p for p in spec.propulsion if p.kind != "engine"}
-    for key, commands, known in (("throttle", sc.throttle, engines),
-                                 ("tvc_deg", sc.tvc, engines),
-                                 ("thrusters", sc.thrusters, clusters)):
-        for name, value in commands.items():
-            if name not in known:
-                raise InputError(str(sc.source), f"propulsion.{key}.{name}", repr(name),
-                                 f"{'an engine' if known is engines else 'a thruster cluster'}"
-                                 f" of {spec.name}: {', '.join(known) or 'none'}")
-            if key == "thrusters" and len(value) != len(known[name].units):
-                raise InputError(str(sc.source), f"propulsion.thrusters.{name}", repr(list(value)),
-                                 f"{len(known[name].units)} levels (one per thruster)")
+    one level per thruster of a cluster (runtime.propulsion.Propulsion.command_problem)."""
+    from runtime.propulsion import Propulsion
+
+    prop = Propulsion(spec.propulsion, [t.name for t in spec.tanks], spec.name)
+    for key, field_name, commands in (("throttle", "throttle", sc.throttle),
+                                      ("tvc", "tvc_deg", sc.tvc),
+                                      ("thrusters", "thrusters", sc.thrusters)):
+        bad = prop.command_problem(key, commands)
+        if bad is not None:
+            name, got, expected = bad
+            raise InputError(str(sc.source), f"propulsion.{field_name}.{name}", got, expected)

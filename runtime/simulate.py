@@ -84,7 +84,8 @@ class Simulation:
                              f"generated model {m.name} (regenerate it)")
         self.modes = mode_indices(m)
         self.mci = MCI(self.spec, m, np.array(nominal_parameters(self.spec)))
-        self.prop = Propulsion(self.spec.propulsion, [t.name for t in self.spec.tanks])
+        self.prop = Propulsion(self.spec.propulsion, [t.name for t in self.spec.tanks],
+                               self.spec.name)
         tank_of_mode = [self.spec.tanks[[t.name for t in self.spec.tanks].index(md.tank)]
                         for md in self.modes]
         self._gamma_fixed = np.array([
@@ -109,10 +110,6 @@ class Simulation:
             i_angular_accel=tuple(m.index("y", f"domega_S_{c}") for c in "xyz"),
         )
         self.laws.bind_params(m)
-        engines = {p.name for p in self.spec.propulsion if p.kind == "engine"}
-        self._n_units = {p.name: len(p.units) for p in self.spec.propulsion}
-        self._command_names = {"throttle": engines, "tvc": engines, "thrusters": {
-            p.name for p in self.spec.propulsion if p.kind != "engine"}}
         self.commands = Commands(dict(sc.throttle), dict(sc.tvc),
                                  {k: list(v) for k, v in sc.thrusters.items()})
         self.extra_force = np.zeros(3)
@@ -319,13 +316,6 @@ class Simulation:
             self._thrust_key, self._thrust = key, self.prop.force_torque(self.commands)
         return self._thrust
 
-    def _bad_command(self, t: float, key: str, values: dict) -> None:
-        unknown = sorted(set(values) - self._command_names[key])
-        known = ", ".join(sorted(self._command_names[key])) or "none"
-        raise ValueError(f"GNC update at t = {t:.6g} s: {key} for unknown "
-                         f"{'engine' if key != 'thrusters' else 'thruster cluster'} "
-                         f"{unknown[0]!r} (the vehicle's: {known})")
-
     def _gnc_update(self, t, x, y, masses) -> dict:
         """One GNC update: its commands are held from now on. Returns what it commanded."""
         view = View(t, x.copy(), y.copy(), masses.copy(), self.model, self.spec)
@@ -333,14 +323,11 @@ class Simulation:
         self._commands_version += 1
         for key in ("throttle", "tvc", "thrusters"):
             if key in cmd:
-                if not cmd[key].keys() <= self._command_names[key]:
-                    self._bad_command(t, key, cmd[key])
+                bad = self.prop.command_problem(key, cmd[key])
+                if bad is not None:
+                    raise ValueError(f"GNC update at t = {t:.6g} s: {key} {bad[0]!r}: got "
+                                     f"{bad[1]}: expected {bad[2]}")
                 getattr(self.commands, key).update(cmd[key])
-        for name, levels in cmd.get("thrusters", {}).items():
-            if len(levels) != self._n_units[name]:
-                raise ValueError(f"GNC update at t = {t:.6g} s: thrusters {name!r}: got "
-                                 f"{len(levels)} levels: expected {self._n_units[name]}, "
-                                 "one per unit")
         if "force_S" in cmd:
             self.extra_force = np.asarray(cmd["force_S"], dtype=float)
         if "torque_S" in cmd:

@@ -81,6 +81,9 @@ class SuppressionWindow:
     restart: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
     phase: str = ""
 
+    def covers(self, tank: str) -> bool:
+        return tank in self.tanks or "*" in self.tanks
+
 
 @dataclass
 class AutoSuppression:
@@ -216,7 +219,7 @@ class SloshLaws:
         eps = 1e-6 * self.step  # step times are sums of steps: 300 x 0.01 s = 2.99999...
         for tank, was in self.suppressed.items():
             on = tank in empty
-            on = on or any(_covers(w, tank) and w.start - eps <= t < w.stop - eps
+            on = on or any(w.covers(tank) and w.start - eps <= t < w.stop - eps
                            for w in self.windows)
             if self.auto is not None and (self.auto.tanks is None or tank in self.auto.tanks):
                 threshold = self.auto.above if was else self.auto.below
@@ -228,7 +231,7 @@ class SloshLaws:
                 # restart values belong to a window whose end is this release (not to an
                 # older window, when automatic suppression releases later)
                 ended = [w for w in self.windows
-                         if _covers(w, tank) and w.stop - eps <= t < w.stop + self.step - eps]
+                         if w.covers(tank) and w.stop - eps <= t < w.stop + self.step - eps]
                 restart = max(ended, key=lambda w: w.stop).restart if ended else {}
                 for m in self.modes:
                     if m.tank == tank:
@@ -237,10 +240,6 @@ class SloshLaws:
                             x[i] = v
             self.suppressed[tank] = on
         return x
-
-
-def _covers(w: SuppressionWindow, tank: str) -> bool:
-    return tank in w.tanks or "*" in w.tanks
 
 
 class Monitor:

@@ -176,8 +176,9 @@ def test_callback_exception_propagates():
 
 @pytest.mark.parametrize("engine", ["python", "c"])
 @pytest.mark.parametrize("command, message", [
-    ({"throttle": {"mian": 0.5}}, "throttle for unknown engine 'mian'"),
-    ({"thrusters": {"rcs": [1.0, 0.0]}}, "got 2 levels: expected 8"),
+    ({"throttle": {"mian": 0.5}}, "throttle 'mian': got 'mian': expected an engine of "
+                                  "alina_like: main"),
+    ({"thrusters": {"rcs": [1.0, 0.0]}}, r"got \[1.0, 0.0\]: expected 8 levels"),
 ])
 def test_bad_gnc_commands(engine, command, message):
     sc = bench_scenario(0.1)

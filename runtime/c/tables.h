@@ -59,7 +59,8 @@
 #define SL_TD_NU 6
 #define SL_TD_HEADER 7 /* first spline value */
 
-/* Number of doubles td must hold for the table described by ti (the packer checks with it). */
+/* Number of doubles td must hold for the table described by ti (tests/test_c_tables.py checks
+ * runtime/ctables.py against it). */
 long sl_table_td_len(const int *ti);
 
 /* Values, d/dm and d2/dm2 (each 3 + 3N doubles) at liquid mass m >= 0 [kg]; m above the
