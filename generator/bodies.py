@@ -57,9 +57,8 @@ RIGID_TOT_IN = (*HUB_ACC, "M", "sx", "sy", "sz", "Pxx", "Pyy", "Pzz", "Pxy", "Px
 # hub block lower triangle (21), hub right-hand side (6), back substitution K (12, 2x6 row-major)
 # and k0 (2) such that (ddth_y, ddth_z) = k0 - K (dv, dw), and det G and G_22 of the Gram matrix
 # G of e1, e2 (the joint-singularity check)
-# pend_out / rigid_out take the same inputs; outputs (SUMS): mass, m r (3), linear momentum (3),
+# pend_out / rigid_out take the same inputs; outputs (11 sums): mass, m r (3), linear momentum (3),
 # kinetic energy, angular momentum about the F_S origin (3), all F_S components
-SUMS = 11
 HUB_IN = ("q0", "q1", "q2", "q3", "vx", "vy", "vz", "wx", "wy", "wz", "gNx", "gNy", "gNz")
 # outputs: r_dot_N (3), q_dot (4), g_S (3), C_NS (9, row-major)
 OUT_HUB_IN = ("sm", "smrx", "smry", "smrz", "spx", "spy", "spz", "ske", "shx", "shy", "shz",
@@ -175,9 +174,7 @@ def _pendulum_reduced() -> Kernel:
     rd, ra, n = sp.Matrix(s[21:24]), sp.Matrix(s[24:27]), sp.Matrix(s[27:30])
     g11, g22 = s[30], s[31]
     F = _point_force(v, w, g, m, r, rd, ra)
-    det = g11 * g22
-    idet = 1 / det
-    ig = [g22 * idet, g11 * idet]  # G^-1 = diag(1/g11, 1/g22) with one division
+    ig = [1 / g11, 1 / g22]  # G^-1 (G is diagonal)
     a = sp.Matrix([*n, *r.cross(n)])
     ma = m * a
     tri = [ma[i] * a[j] for i, j in TRI]
@@ -186,7 +183,7 @@ def _pendulum_reduced() -> Kernel:
     rhs = [*q, *r.cross(q)]
     K = [ig[0] * c for c in (*e1, *r.cross(e1))] + [ig[1] * c for c in (*e2, *r.cross(e2))]
     k0 = [(ig[0] * e1.dot(F) + Gt[0]) / m, (ig[1] * e2.dot(F) + Gt[1]) / m]
-    return _kernel("pr", s, tri + rhs + K + k0 + [det, g22])
+    return _kernel("pr", s, tri + rhs + K + k0 + [g11 * g22, g22])  # det G, G_22: the check
 
 
 def _rigid() -> tuple[Kernel, Kernel]:

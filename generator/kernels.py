@@ -77,11 +77,13 @@ def load_kernels(cache: Path | None, key: str) -> dict[str, CompiledKernel]:
         return derive_kernels()
     folder = Path(cache) / key
     index = folder / "kernels.json"
-    if index.is_file():
+    if folder.exists():
         try:
             return _read(folder, json.loads(index.read_text()))
         except (OSError, RuntimeError, ValueError, KeyError):
-            pass  # unreadable (e.g. another casadi): derive again and replace it
+            # unreadable (e.g. another casadi, a broken write): derive again and replace it
+            # (the rename in _write cannot replace a folder that is still there)
+            shutil.rmtree(folder, ignore_errors=True)
     kernels = derive_kernels()
     _write(folder, kernels)
     return kernels

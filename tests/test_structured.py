@@ -261,3 +261,18 @@ def test_kernel_cache_gives_the_same_files(tmp_path, monkeypatch):
         assert sorted(p.name for p in other.iterdir()) == names
         for n in names:
             assert (outs[0] / n).read_bytes() == (other / n).read_bytes(), n
+
+
+def test_broken_kernel_cache_is_replaced(tmp_path, monkeypatch):
+    """An unreadable cache entry is derived again and replaced (not derived at every build)."""
+    import generator.kernels as gk
+
+    src = ROOT / "vehicles" / "one_tank.yaml"
+    cache = tmp_path / "kernels"
+    build(src, tmp_path / "a", force=True, kernel_cache=cache)
+    (folder,) = cache.iterdir()
+    (folder / "kernels.json").write_text("{ not json")
+    build(src, tmp_path / "b", force=True, kernel_cache=cache)
+    assert json.loads((folder / "kernels.json").read_text())  # rewritten
+    monkeypatch.setattr(gk, "derive_kernels", lambda: pytest.fail("derived again"))
+    build(src, tmp_path / "c", force=True, kernel_cache=cache)
