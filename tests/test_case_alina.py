@@ -202,3 +202,22 @@ def test_rigid_variant_of_a_table_tank_preserves_mass_and_com(tmp_path) -> None:
             outs.append([y[sim.model.index("y", k)]
                          for k in ("m_total", "com_S_x", "com_S_y", "com_S_z")])
         assert np.allclose(outs[0], outs[1], rtol=1e-9, atol=1e-12), (fill, outs)
+
+
+def test_gain_design_places_the_stated_poles() -> None:
+    """design_gains' claim: per axis the closed loop J s^2 + 2 zeta w J s + J w^2, i.e. poles
+    of magnitude w and damping ratio zeta = 0.8 (attitude: w = 0.6 rad/s, within 1 %: the axes
+    couple through the inertia products; translation: w = 0.05 rad/s, the axial one exact, the
+    lateral ones 5-6 % faster: they couple with the attitude in the hover model). The design
+    is made once per vehicle file and settings (campaign runs share it)."""
+    from gnc.alina import design_gains
+
+    vehicle = ROOT / "vehicles" / "alina_like.yaml"
+    gains = design_gains(vehicle, 0.6, 0.05)
+    assert design_gains(vehicle, 0.6, 0.05) is gains
+    for key, w, rtol in (("closed_loop_att", 0.6, 0.01), ("closed_loop_pos", 0.05, 0.06)):
+        poles = gains[key]
+        assert len(poles) == 6 and np.all(poles.real < 0)
+        assert np.min(np.abs(np.abs(poles) - w)) < 1e-7 * w  # the decoupled axis: exact
+        np.testing.assert_allclose(np.abs(poles), w, rtol=rtol)
+        np.testing.assert_allclose(-poles.real / np.abs(poles), 0.8, rtol=0.015)

@@ -24,8 +24,10 @@ x_S along the main-engine thrust. The design is described in docs/case-studies.m
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -201,6 +203,21 @@ def _lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarr
 
 def design_gains(vehicle_file: Path, omega_att: float, omega_pos: float,
                  zeta: float = 0.8) -> dict:
+    """design_gains_uncached, once per vehicle file content and settings (a campaign's runs
+    share the nominal design: ~0.6 s each saved). The arrays are shared: do not modify."""
+    digest = hashlib.sha256(Path(vehicle_file).read_bytes()).hexdigest()
+    return _design_cached(str(vehicle_file), digest, float(omega_att), float(omega_pos),
+                          float(zeta))
+
+
+@lru_cache(maxsize=16)
+def _design_cached(vehicle_file: str, _digest: str, omega_att: float, omega_pos: float,
+                   zeta: float) -> dict:
+    return design_gains_uncached(Path(vehicle_file), omega_att, omega_pos, zeta)
+
+
+def design_gains_uncached(vehicle_file: Path, omega_att: float, omega_pos: float,
+                          zeta: float = 0.8) -> dict:
     """LQR gains from the linear model of the rigid variant at hover (thrust balancing
     gravity along x_S, runtime.linearize).
 
