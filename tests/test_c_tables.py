@@ -4,9 +4,10 @@ sl_table_eval vs ParameterTable.evaluate, sl_depth vs the geometry classes' dept
 sl_correlation_damping vs MCI.correlation_damping, for the shipped vehicles' draining tanks, a
 cylinder and user tables, inside and outside the table range. Tolerance (all three outputs):
 |c - py| <= RTOL |py| + ATOL max|py| (max over the masses tested, per output and derivative
-order). The spline arithmetic is scipy's operation by operation (bitwise equal); what is left
-is the depth's acos/cos (libm vs numpy, an ulp), measured at <= 1.2e-15 relative in h0 and
-<= 4e-16 of the height in the depth.
+order). The spline arithmetic is scipy's operation by operation: tables without a geometry or
+of a cylinder are bitwise equal (tested); for spheres and capsules what is left is the depth's
+acos/cos (libm vs numpy, an ulp), measured at <= 1.2e-15 relative in h0 and <= 4e-16 of the
+height in the depth.
 """
 
 from __future__ import annotations
@@ -89,8 +90,10 @@ def compare_table(lib, table: ParameterTable, masses, label: str, nu: float | No
     py = [table.evaluate(float(m)) for m in masses]
     cc = [c_eval(lib, ti, td, float(m), n_out) for m in masses]
     for k, what in enumerate(("values", "d/dm", "d2/dm2")):
-        assert_close(np.array([c[k] for c in cc]), np.array([p[k] for p in py]),
-                     f"{label} {what}", masses)
+        c_k, py_k = np.array([c[k] for c in cc]), np.array([p[k] for p in py])
+        if ti[2] in (0, 1):  # no geometry or a cylinder: no acos/cos on the way, the same bits
+            np.testing.assert_array_equal(c_k, py_k, err_msg=f"{label} {what}")
+        assert_close(c_k, py_k, f"{label} {what}", masses)
     return py
 
 
