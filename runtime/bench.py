@@ -34,10 +34,10 @@ import numpy as np
 import yaml
 
 from generator.build import KERNEL_CACHE, ROOT, build
-from runtime.model import load_model
+from runtime.model import CFLAGS, load_model
 from runtime.results import write_json
 
-FLAGS = ["-std=c99", "-O2"]  # the optimisation level runtime/model.py compiles with
+FLAGS = [f for f in CFLAGS if f.startswith(("-std", "-O"))]  # as runtime/model.py compiles
 BASELINE_MAX_K = 8  # the reference derivation grows fast; beyond this it takes minutes
 
 TIMER = r"""

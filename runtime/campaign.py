@@ -20,7 +20,6 @@ import copy
 import difflib
 import hashlib
 import importlib.util
-import io
 import json
 import math
 import os
@@ -39,7 +38,7 @@ import yaml
 from generator.schema import InputError, Map, number, read_document, show
 from generator.spec import VehicleSpec
 from runtime.frames import C_NS
-from runtime.results import save_figure, write_bytes
+from runtime.results import save_figure, write_atomic, write_bytes, write_json
 
 DISTRIBUTIONS = ("normal", "uniform", "truncated_normal")
 APPLY = ("value", "add", "scale")
@@ -617,7 +616,7 @@ class Store:
             meta = {"fingerprint": plan.fingerprint, "campaign": plan.file,
                     "scenario": str(plan.scenario_path), "seed": plan.seed,
                     "dispersions": list(plan.columns)}
-            write_bytes(stamp, (json.dumps(meta, indent=1) + "\n").encode())
+            write_json(stamp, meta)
         self.runs_dir.mkdir(parents=True, exist_ok=True)
         self.series_dir.mkdir(parents=True, exist_ok=True)
 
@@ -638,10 +637,8 @@ class Store:
     def save(self, rec: RunRecord) -> None:
         # The series first: the run file marks the run finished, so it goes last.
         if rec.series is not None:
-            buf = io.BytesIO()
-            np.savez(buf, names=np.array(list(rec.series)), **rec.series)
-            write_bytes(self.series_dir / (RUN_FILE.format(rec.index) + ".npz"),
-                          buf.getvalue())
+            write_atomic(self.series_dir / (RUN_FILE.format(rec.index) + ".npz"),
+                         lambda f: np.savez(f, names=np.array(list(rec.series)), **rec.series))
         write_bytes(self.run_file(rec.index),
                       (json.dumps(rec.row, allow_nan=True) + "\n").encode())
 
@@ -914,8 +911,7 @@ def run_campaign(campaign: str | Path | Plan, out: str | Path | None = None, wor
         rows = store.rows()
         table = write_table(rows, out_dir / "results.parquet", plan)
         summary = summarize(rows, plan)
-        write_bytes(out_dir / "summary.json",
-                      (json.dumps(summary, indent=1, allow_nan=True) + "\n").encode())
+        write_json(out_dir / "summary.json", summary)
     files = [table, out_dir / "summary.json"]
     if plots:
         files += plot(rows, plan, out_dir / "plots")

@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from runtime.frames import cross3
+
 SUPPRESS_OMEGA_H = 0.5
 SETTLE_STEPS = 30  # documented: suppressed angles below 0.01 deg within this many steps
 DEFAULT_ANGLE_BOUND_DEG = 15.0
@@ -125,6 +127,9 @@ class SloshLaws:
         self.suppressed: dict[str, bool] = dict.fromkeys(tanks, False)
         self.events: list[tuple[float, str, str]] = []  # (t, tank, "suppress"|"release")
         self.monitor = Monitor([m.tag for m in self.modes], self.angle_bound_deg)
+        # both angles of every mode, as flat index arrays (theta, rate, tau)
+        self._angle_idx = tuple(np.array([i for m in self.modes for i in getattr(m, name)],
+                                         dtype=int) for name in ("i_theta", "i_rate", "i_tau"))
 
     # --- the per-step update -----------------------------------------------------------------
     def update(self, t: float, x: np.ndarray, p: np.ndarray, y: np.ndarray,
@@ -167,18 +172,14 @@ class SloshLaws:
         r_T, C_ST = frame
         r = r_T + (hinge - length) * C_ST[:, 0]
         w = x[10:13]
-        f = (y[list(self.i_specific_force)] + np.cross(y[list(self.i_angular_accel)], r)
-             + np.cross(w, np.cross(w, r)))
+        f = (y[list(self.i_specific_force)] + cross3(y[list(self.i_angular_accel)], r)
+             + cross3(w, cross3(w, r)))
         return mass * length * float(f @ C_ST[:, 2]), -mass * length * float(f @ C_ST[:, 1])
 
     def torques(self, x: np.ndarray, u: np.ndarray) -> None:
         """Write the hinge torques for state x into u (every stage)."""
         if not self.modes:
             return
-        if not hasattr(self, "_angle_idx"):  # both angles of every mode, as flat index arrays
-            self._angle_idx = tuple(np.array([i for m in self.modes for i in getattr(m, name)],
-                                             dtype=int)
-                                    for name in ("i_theta", "i_rate", "i_tau"))
         i_th, i_rate, i_tau = self._angle_idx
         c = np.repeat(self.c_theta + self.c_sup, 2)
         u[i_tau] = -c * x[i_rate] - np.repeat(self.k_sup, 2) * x[i_th] + self.tau_hold

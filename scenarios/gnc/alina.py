@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
-from runtime.frames import C_NS
+from runtime.frames import C_NS, cross3
 
 MU_MOON = 4.9048695e12  # m^3/s^2, lunar gravitational parameter
 R_MOON = 1737.4e3  # m, mean lunar radius (the landing site is on this sphere)
@@ -43,12 +43,6 @@ G0 = 9.80665  # m/s^2, standard gravity (Isp)
 # ------------------------------------------------------------------------------------------
 # environment and stop condition
 # ------------------------------------------------------------------------------------------
-def _cross(a, b) -> np.ndarray:
-    """a x b of 3-vectors (np.cross costs ~50x more on vectors this small; same formula)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
 def moon_gravity(model, spec, options: dict):
     """Point-mass gravity g_N = -mu r / |r|^3 at the F_S origin r_SN_N [m/s^2]; the CoM is
     within a metre of it, a relative error of ~1e-6 in g."""
@@ -310,11 +304,11 @@ class DescentGNC:
     def _attitude_reference(self, d: np.ndarray) -> np.ndarray:
         """C_NS of the desired attitude: x_S along the thrust direction d, z_S as close as
         possible to the orbit normal (the plan's plane), so roll stays put."""
-        n = _cross(self.plan.r[0], self.plan.v[0])
+        n = cross3(self.plan.r[0], self.plan.v[0])
         n /= np.linalg.norm(n)
-        y = _cross(n, d)
+        y = cross3(n, d)
         y /= np.linalg.norm(y)
-        return np.column_stack([d, y, _cross(d, y)])
+        return np.column_stack([d, y, cross3(d, y)])
 
     def _tvc_for(self, torque: np.ndarray, level: float, com: np.ndarray) -> np.ndarray:
         """Gimbal angles (about y_S, z_S) whose engine torque about the CoM gives the demanded
@@ -322,10 +316,10 @@ class DescentGNC:
         unit = self.engine.units[0]
         lever = np.asarray(unit.position) - com
         f = level * self.engine.thrust * np.asarray(unit.direction)
-        base = _cross(lever, f)
+        base = cross3(lever, f)
         # rotating f by a about y_S adds a (y x f), about z_S adds a (z x f)
-        jac = np.column_stack([_cross(lever, _cross([0.0, 1.0, 0.0], f)),
-                               _cross(lever, _cross([0.0, 0.0, 1.0], f))])
+        jac = np.column_stack([cross3(lever, cross3([0.0, 1.0, 0.0], f)),
+                               cross3(lever, cross3([0.0, 0.0, 1.0], f))])
         sol, *_ = np.linalg.lstsq(jac[1:, :], (torque - base)[1:], rcond=None)
         return sol
 
@@ -391,7 +385,7 @@ class DescentGNC:
     def _rcs_roll(self, torque_x: float, com: np.ndarray) -> list[float]:
         """On-time fractions of the thrusters whose torque about x_S has the demanded sign,
         sized by their combined roll torque; below the minimum on-time nothing fires."""
-        arms = np.array([_cross(np.asarray(u.position) - com,
+        arms = np.array([cross3(np.asarray(u.position) - com,
                                   self.rcs.thrust * np.asarray(u.direction))[0]
                          for u in self.rcs.units])  # roll torque of each unit at full on [N m]
         use = (np.sign(arms) == np.sign(torque_x)) & (np.abs(arms) > 1e-9)
@@ -416,7 +410,7 @@ def touchdown_figures(x: np.ndarray, site: np.ndarray) -> dict:
     v = C @ x[7:10]
     s = site / np.linalg.norm(site)
     return {  # the angle by atan2: acos loses all digits of an angle of ~1e-7 rad (0.2 m)
-        "position_error_m": R_MOON * math.atan2(float(np.linalg.norm(_cross(up, s))),
+        "position_error_m": R_MOON * math.atan2(float(np.linalg.norm(cross3(up, s))),
                                                 float(up @ s)),
         "altitude_m": float(np.linalg.norm(r)) - R_MOON,
         "vertical_speed_m_s": float(v @ up),
