@@ -18,46 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime.casestudy import ROOT, rigid_variant
+from runtime.casestudy import ROOT, variant_simulation
 from runtime.frames import C_NS
 from runtime.results import save_figure, write_json
 
 SCENARIO = ROOT / "scenarios" / "callisto_rtls.yaml"
-VEHICLE = ROOT / "vehicles" / "callisto_like.yaml"
-RIGID_ROOT = ROOT / "build" / "generated"
 TANKS = ("LOX", "LH2")
-
-
-def simulation(rigid: bool, scenario: Path = SCENARIO, **overrides):
-    """The assembled Simulation of one variant (overrides: Scenario attributes, e.g. duration)."""
-    from generator.vehicle import load_vehicle
-    from runtime.model import load_model
-    from runtime.scenario import load_scenario
-    from runtime.simulate import Simulation
-
-    sc = load_scenario(scenario)
-    for key, value in overrides.items():
-        setattr(sc, key, value)
-    if rigid:
-        spec = load_vehicle(rigid_model_file(sc.vehicle))
-        model = load_model(RIGID_ROOT / spec.name, backend="c")
-    else:
-        spec = load_vehicle(sc.vehicle)
-        # the committed model (tests/test_generated_code.py keeps it up to date)
-        model = load_model(ROOT / "generated" / spec.name, backend="c")
-    return Simulation(sc, model, spec)
-
-
-def rigid_model_file(vehicle: Path) -> Path:
-    """The rigid variant's vehicle file, generated into build/generated/ (rebuilt when out of
-    date; an existing build is kept if the generator cannot run, e.g. while it is edited)."""
-    try:
-        return rigid_variant(vehicle, out_root=RIGID_ROOT)
-    except Exception:
-        path = rigid_variant(vehicle, out_root=RIGID_ROOT, build=False)
-        if not (RIGID_ROOT / path.stem / "manifest.json").is_file():
-            raise
-        return path
 
 
 # The landing-burn-only case of the fast tests: the engine-first aerodynamic descent from a
@@ -77,41 +43,26 @@ LANDING = {
 
 def landing_simulation(rigid: bool):
     """Simulation of the landing-burn-only case (LANDING) for one variant."""
-    import dataclasses
-
+    from runtime.scenario import load_scenario
     from runtime.slosh_laws import SuppressionWindow
 
-    sim = simulation(rigid)
-    sc = sim.sc
-    tanks = tuple(dataclasses.replace(t, liquid_mass=LANDING["loads_kg"].get(t.name,
-                                                                            t.liquid_mass))
-                  for t in sim.spec.tanks)
-    spec = dataclasses.replace(sim.spec, tanks=tanks)
-    sc.initial = dict(LANDING["initial"])
-    sc.duration = LANDING["duration"]
-    sc.phases = {}
     rs = math.radians(LANDING["restart_deg"])
-    sc.windows = [SuppressionWindow(("*",), 0.0, LANDING["suppressed_s"],
-                                    {f"{t}_1": (rs, 0.0, 0.0, 0.0) for t in TANKS})]
-    sc.gnc_options = {**sc.gnc_options, "start_phase": "descent"}
-    from runtime.simulate import Simulation
-
-    return Simulation(sc, sim.model, spec)
+    window = SuppressionWindow(("*",), 0.0, LANDING["suppressed_s"],
+                               {f"{t}_1": (rs, 0.0, 0.0, 0.0) for t in TANKS})
+    options = {**load_scenario(SCENARIO).gnc_options, "start_phase": "descent"}
+    return variant_simulation(SCENARIO, "rigid" if rigid else "slosh",
+                              initial=dict(LANDING["initial"]), duration=LANDING["duration"],
+                              phases={}, windows=[window], gnc_options=options,
+                              loads=dict(LANDING["loads_kg"]))
 
 
 def run_landing(rigid: bool, progress=None):
-    sim = landing_simulation(rigid)
-    res = sim.run(progress)
-    res.info["gnc_events"] = list(sim.controller.events)
-    return res
+    return landing_simulation(rigid).run(progress)
 
 
 def run_variant(rigid: bool, progress=None, **overrides):
-    """Run one variant; returns (Results, controller) (the controller keeps its phase log)."""
-    sim = simulation(rigid, **overrides)
-    res = sim.run(progress)
-    res.info["gnc_events"] = list(sim.controller.events)
-    return res, sim.controller
+    """Run one variant of the full flight (the GNC's phase log in Results.info["gnc"])."""
+    return variant_simulation(SCENARIO, "rigid" if rigid else "slosh", **overrides).run(progress)
 
 
 def run(out_dir: Path, progress=None) -> dict:
@@ -123,8 +74,8 @@ def run(out_dir: Path, progress=None) -> dict:
     def say(kind: str):
         return (lambda f: progress(kind, f)) if progress is not None else None
 
-    slosh, _ = run_variant(False, say("slosh"))
-    rigid, _ = run_variant(True, say("rigid"))
+    slosh = run_variant(False, say("slosh"))
+    rigid = run_variant(True, say("rigid"))
     slosh.write_npz(out_dir / "callisto_slosh.npz")
     rigid.write_npz(out_dir / "callisto_rigid.npz")
     paths = figures(slosh, rigid, out_dir)
@@ -204,7 +155,7 @@ def summary(slosh, rigid) -> dict:
             "wall_s": float(res.info["wall_seconds"]),
             "speed_x_real_time": float(res.info["duration"] / max(res.info["wall_seconds"],
                                                                   1e-9)),
-            "gnc_events": [(float(t), p) for t, p in res.info.get("gnc_events", [])],
+            "gnc_events": [(float(t), p) for t, p in res.info["gnc"]["events"]],
             "warnings": list(res.info.get("warnings", [])),
         }
     a, b = trajectory(slosh), trajectory(rigid)

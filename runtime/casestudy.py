@@ -150,28 +150,33 @@ def rigid_model(vehicle_file: str | Path, backend: str = "c"):
     return load_model(gen_build(path, VARIANT_MODELS).out_dir, backend=backend)
 
 
+def variant_simulation(scenario: str | Path, kind: str, **overrides):
+    """The Simulation of a scenario with the slosh model (kind "slosh") or with its rigid
+    variant ("rigid"); `overrides` set Scenario attributes (e.g. duration, loads)."""
+    from generator.vehicle import load_vehicle
+    from runtime.scenario import load_scenario
+    from runtime.simulate import Simulation
+
+    sc = load_scenario(scenario)
+    for key, value in overrides.items():
+        setattr(sc, key, value)
+    if kind == "slosh":
+        return Simulation(sc)
+    model = rigid_model(sc.vehicle, backend=sc.backend)
+    spec = load_vehicle(rigid_variant_path(sc.vehicle))
+    # the rigid variant has no pendula: their initial conditions and restarts do not apply
+    sc.initial = {k: v for k, v in sc.initial.items() if k in model.states}
+    return Simulation(sc, model, spec)
+
+
 def run_pair(scenario: str | Path, progress=None, **overrides):
     """Run a scenario with the slosh model and with its rigid variant.
 
     Returns {"slosh": (Simulation, Results), "rigid": (Simulation, Results)}. `overrides`
     set Scenario attributes (e.g. duration) for both runs."""
-    from generator.vehicle import load_vehicle
-    from runtime.scenario import load_scenario
-    from runtime.simulate import Simulation
-
     out = {}
     for kind in ("slosh", "rigid"):
-        sc = load_scenario(scenario)
-        for key, value in overrides.items():
-            setattr(sc, key, value)
-        if kind == "slosh":
-            sim = Simulation(sc)
-        else:
-            model = rigid_model(sc.vehicle, backend=sc.backend)
-            spec = load_vehicle(rigid_variant_path(sc.vehicle))
-            # the rigid variant has no pendula: their initial conditions do not apply
-            sc.initial = {k: v for k, v in sc.initial.items() if k in model.states}
-            sim = Simulation(sc, model, spec)
+        sim = variant_simulation(scenario, kind, **overrides)
         say = (lambda f, k=kind: progress(k, f)) if progress is not None else None
         out[kind] = (sim, sim.run(say))
     return out

@@ -35,8 +35,8 @@ def landing():
 
 @pytest.fixture(scope="module")
 def flight():
-    slosh, _ = cc.run_variant(False)
-    rigid, _ = cc.run_variant(True)
+    slosh = cc.run_variant(False)
+    rigid = cc.run_variant(True)
     return slosh, rigid
 
 
@@ -117,5 +117,5 @@ def test_flight_neutral_while_suppressed_and_released(flight):
     _check_suppression(slosh, NEUTRAL_FLIGHT_DEG)
     # free pendula reach far more than the suppressed deflection
     assert max(float(np.max(np.abs(cc.angles_deg(slosh, t)[0]))) for t in cc.TANKS) > 2.0
-    phases = [p for _, p in slosh.info["gnc_events"]]
+    phases = [p for _, p in slosh.info["gnc"]["events"]]
     assert phases[:5] == ["ascent", "coast", "boostback", "descent", "landing"], phases

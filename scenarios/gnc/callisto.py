@@ -191,15 +191,13 @@ def design(options: dict) -> Design:
         return _DESIGN_CACHE[key]
     from generator.layout import nominal_parameters
     from generator.vehicle import load_vehicle
-    from runtime.case_callisto import rigid_model_file
+    from runtime.casestudy import rigid_model, rigid_variant_path
     from runtime.linearize import linearize, trim
-    from runtime.model import load_model
     from runtime.propellant import MCI
 
     vehicle = (ROOT / options.get("vehicle", "vehicles/callisto_like.yaml")).resolve()
-    path = rigid_model_file(vehicle)
-    spec = load_vehicle(path)
-    model = load_model(ROOT / "build" / "generated" / spec.name, backend="casadi")
+    model = rigid_model(vehicle, backend="casadi")
+    spec = load_vehicle(rigid_variant_path(vehicle))
     mci = MCI(spec, model, np.array(nominal_parameters(spec)))
     m_full = mci.initial_masses()
     main = [n for n, t in enumerate(spec.tanks) if t.name in ("LOX", "LH2")]
@@ -342,6 +340,10 @@ class Controller:
         self.t_ign = self.tgo0 = self.t_term = self.h_term = 0.0
         self.tgo_switch = float(o.get("tgo_terminal", 6.0))
         self.log: list[tuple] = []
+
+    def report(self) -> dict:
+        """The phase log (time, phase) for Results.info["gnc"]."""
+        return {"events": [(float(t), p) for t, p in self.events]}
 
     # --- actuator models -------------------------------------------------------------------
     def _engine(self, throttle: float, tvc: np.ndarray) -> dict:
