@@ -457,9 +457,16 @@ def _unit(node: Map) -> UnitSpec:
 
 def load_vehicle(path: str | Path) -> VehicleSpec:
     """Read and validate a vehicle file; raise VehicleError for any problem in it."""
+    return vehicle_from_document(read_document(Path(path), str(path)), path)
+
+
+def vehicle_from_document(raw, path: str | Path) -> VehicleSpec:
+    """Validate an in-memory vehicle document as if it were the file `path` (messages name
+    it, table files are relative to it, its stem is the default name); e.g. a campaign's
+    dispersed copy of a vehicle file."""
     file = str(path)
     path = Path(path)
-    top = Map(file, "", read_document(path, file), _TOP_KEYS, required=("dry",))
+    top = Map(file, "", raw, _TOP_KEYS, required=("dry",))
     if top.get("name") is None and not is_identifier(path.stem):
         top.fail("name", path.stem, "a `name:` entry, since the file name is not "
                  + IDENTIFIER_TEXT)

@@ -22,21 +22,18 @@ import hashlib
 import importlib.util
 import json
 import math
-import os
 import re
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from generator.schema import InputError, Map, number, read_document, show
-from generator.spec import VehicleSpec
+from generator.vehicle import vehicle_from_document
 from runtime.frames import C_NS
 from runtime.results import save_figure, write_atomic, write_bytes, write_json
 
@@ -443,33 +440,6 @@ def _fingerprint(plan: Plan, model) -> str:
 
 # --------------------------------------------------------------------------------------------
 # Loading a dispersed vehicle
-
-
-def vehicle_from_document(doc: Any, source: str | Path) -> VehicleSpec:
-    """A VehicleSpec from an in-memory vehicle document, as if it were the file `source`.
-
-    generator/vehicle.py only reads files, and editing it would change the generator hash
-    (every generated model would turn stale), so the document goes through a temporary file;
-    relative table CSV paths are made absolute first (they are relative to `source`)."""
-    from generator.vehicle import load_vehicle
-
-    source = Path(source)
-    if isinstance(doc, dict):
-        doc.setdefault("name", source.stem)
-        for tank in doc.get("tanks") or []:
-            table = tank.get("table") if isinstance(tank, dict) else None
-            if isinstance(table, dict) and isinstance(table.get("file"), str):
-                table["file"] = str((source.resolve().parent / table["file"]).resolve())
-    fd, tmp = tempfile.mkstemp(prefix="slosh-vehicle-", suffix=".yaml")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            yaml.safe_dump(doc, f, sort_keys=False)
-        spec = load_vehicle(tmp)
-    except InputError as err:
-        raise InputError(str(source), err.field, err.value, err.expected) from None
-    finally:
-        os.unlink(tmp)
-    return replace(spec, source=str(source))
 
 
 # --------------------------------------------------------------------------------------------

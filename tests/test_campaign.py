@@ -82,8 +82,7 @@ FUEL_CSV = """fill, I0, m1, l1, h1, h_liq
 
 def test_vehicle_from_document_equals_the_file_loader(tmp_path):
     from generator.schema import read_document
-    from generator.vehicle import load_vehicle
-    from runtime.campaign import vehicle_from_document
+    from generator.vehicle import load_vehicle, vehicle_from_document
 
     for path in sorted((ROOT / "vehicles").glob("*.yaml")):
         doc = read_document(path, str(path))
