@@ -142,8 +142,49 @@ class FastLoop:
         a["p_nominal"] = np.array(mci.p_nominal, dtype=float)
         a["p"], a["wp"] = a["p_nominal"].copy(), a["p_nominal"].copy()  # see params_at
         a["caps"] = np.array(mci.capacities(), dtype=float)
-        # propulsion
-        specs = sim.prop.specs
+        self._pack_propulsion(a, s, sim.prop.specs, tanks)
+        n_slots = self._pack_tables(a, s, mci, spec)
+        lts = self._pack_laws(a, s, sim, tanks, n_slots)
+        # constants of the Python modules (one source for both loops)
+        s.g0, s.empty = rpr.G0, rpr.EMPTY
+        s.floor_frac, s.taylor_refresh = rp.MODE_MASS_FLOOR, rp.TAYLOR_REFRESH
+        s.gamma_refresh_a, s.gamma_refresh_m = GAMMA_REFRESH
+        s.omega_h = sl.SUPPRESS_OMEGA_H
+        s.a_low, s.bound = laws.a_low, laws.monitor.bound
+        s.h, s.sample_every = sc.step, sc.sample_every
+        s.gnc_tol = 1e-9 / sc.gnc_rate if sc.gnc_rate > 0 else 0.0
+        s.next_gnc = math.inf
+        self._error: BaseException | None = None
+        a["rec"] = np.zeros(2 * nt + len(lts) + 2 * nm + 1)
+        # numpy arrays of the C types, kept alive here; the struct points into them
+        for kind, names in FIELDS:
+            if "*" not in kind:
+                continue
+            for name in names.split():
+                arr = np.ascontiguousarray(a[name], dtype=_NUMPY[kind])
+                if arr.size == 0:
+                    arr = np.zeros(1, dtype=_NUMPY[kind])
+                a[name] = arr
+                setattr(s, name, arr.ctypes.data_as(_CTYPES[kind]))
+        # Python callbacks: only for what is not constant (kept alive with self)
+        signals = (sc.force_S, sc.torque_S, sc.gravity_N)
+        if all(hasattr(f, "constant_value") for f in signals):
+            for i, f in enumerate(signals):
+                a["sig"][3 * i: 3 * i + 3] = f.constant_value
+        else:
+            self._sig_cb = CALLBACK(self._guard(self._signals))
+            s.sig_cb = self._sig_cb
+        if sim.environment is not None:
+            self._env_cb = CALLBACK(self._guard(self._environment))
+            s.env_cb = self._env_cb
+        if sc.stop is not None:
+            self._stop_cb = CALLBACK(self._guard(self._stop))
+            s.stop_cb = self._stop_cb
+        self.a, self.s = a, s
+        self._ptr = ctypes.byref(s)
+
+    def _pack_propulsion(self, a: dict, s: SimStruct, specs, tanks: list[str]) -> None:
+        """Engines and clusters: units, commands, feeds (series branches of tanks)."""
         unit0, kinds, feeds, branch0, branch_n, branch_tanks = [], [], [], [], [], []
         n_unit = 0
         feed_kind = {"propellant": 0, "oxidizer": 1, "fuel": 2}
@@ -176,7 +217,11 @@ class FastLoop:
         a["branch_tank0"], a["branch_ntank"] = np.array(branch0), np.array(branch_n)
         a["branch_tanks"] = np.array(branch_tanks)
         s.n_prop, s.n_feed = len(specs), len(feeds)
-        # parameter tables, in the MCI's slot order (tank order)
+
+    def _pack_tables(self, a: dict, s: SimStruct, mci, spec) -> int:
+        """The draining tanks' parameter tables (runtime/ctables.py), in the MCI's slot order
+        (tank order), and the slots' destinations in p. Returns the number of slots."""
+        nt = len(spec.tanks)
         ti_all, td_all, ti_off, td_off, slot0, table_tank = [], [], [], [], [], []
         tank_table = [-1] * nt
         n_slots = 0
@@ -206,7 +251,14 @@ class FastLoop:
             raise ModelError("parameter slots of the C tables differ from the MCI's")
         for key, n in (("taylor_base", nt), ("tv", n_slots), ("td1", n_slots), ("td2", n_slots)):
             a[key] = np.zeros(n)
-        # slosh laws
+        return n_slots
+
+    def _pack_laws(self, a: dict, s: SimStruct, sim, tanks: list[str], n_slots: int
+                   ) -> list[str]:
+        """Modes, tanks with modes (sorted, as the Python loop), windows, monitor, work arrays;
+        returns the law tanks."""
+        laws, m = sim.laws, sim.model
+        nt, nm = len(tanks), len(sim.modes)
         lts = list(laws.suppressed)  # sorted tank names, the order of the Python loop
         self.law_tanks = lts
         modes = sim.modes
@@ -255,43 +307,7 @@ class FastLoop:
                        ("wm", nt), ("wu", m.nu), ("wa", len(lts)), ("wk", 5 * m.nx),
                        ("wms", nt), ("wm0", nt), ("mdot_p", nt)):
             a[key] = np.zeros(n)
-        # constants of the Python modules (one source for both loops)
-        s.g0, s.empty = rpr.G0, rpr.EMPTY
-        s.floor_frac, s.taylor_refresh = rp.MODE_MASS_FLOOR, rp.TAYLOR_REFRESH
-        s.gamma_refresh_a, s.gamma_refresh_m = GAMMA_REFRESH
-        s.omega_h = sl.SUPPRESS_OMEGA_H
-        s.a_low, s.bound = laws.a_low, laws.monitor.bound
-        s.h, s.sample_every = sc.step, sc.sample_every
-        s.gnc_tol = 1e-9 / sc.gnc_rate if sc.gnc_rate > 0 else 0.0
-        s.next_gnc = math.inf
-        self._error: BaseException | None = None
-        a["rec"] = np.zeros(2 * nt + len(lts) + 2 * nm + 1)
-        # numpy arrays of the C types, kept alive here; the struct points into them
-        for kind, names in FIELDS:
-            if "*" not in kind:
-                continue
-            for name in names.split():
-                arr = np.ascontiguousarray(a[name], dtype=_NUMPY[kind])
-                if arr.size == 0:
-                    arr = np.zeros(1, dtype=_NUMPY[kind])
-                a[name] = arr
-                setattr(s, name, arr.ctypes.data_as(_CTYPES[kind]))
-        # Python callbacks: only for what is not constant (kept alive with self)
-        signals = (sc.force_S, sc.torque_S, sc.gravity_N)
-        if all(hasattr(f, "constant_value") for f in signals):
-            for i, f in enumerate(signals):
-                a["sig"][3 * i: 3 * i + 3] = f.constant_value
-        else:
-            self._sig_cb = CALLBACK(self._guard(self._signals))
-            s.sig_cb = self._sig_cb
-        if sim.environment is not None:
-            self._env_cb = CALLBACK(self._guard(self._environment))
-            s.env_cb = self._env_cb
-        if sc.stop is not None:
-            self._stop_cb = CALLBACK(self._guard(self._stop))
-            s.stop_cb = self._stop_cb
-        self.a, self.s = a, s
-        self._ptr = ctypes.byref(s)
+        return lts
 
     # --- Python <-> C -----------------------------------------------------------------------
     def _commands(self, cmd: dict | None = None) -> None:
