@@ -66,6 +66,14 @@ OUT_HUB_IN = ("sm", "smrx", "smry", "smrz", "spx", "spy", "spz", "ske", "shx", "
               "gx", "gy", "gz", *(f"C{i}{j}" for i in range(3) for j in range(3)),
               "dvx", "dvy", "dvz", "dwx", "dwy", "dwz")
 # outputs: m_total, com_S (3), KE, PE, p_N (3), H_N (3), f_S (3), domega_S (3)
+MODE_RED_IN = ("th_y", "th_z", "dth_y", "dth_z", "m", "l", "h", "dl", "ddl", "dh", "ddh",
+               "tau_y", "tau_z", "wx", "wy", "wz", "ax", "ay", "az", "ox", "oy", "oz")
+# mode_red (xdot, one pendulum from its state): pend_kin and pend_red fused, in the axes B of
+# the mode's chart; w = omega_SN_S, a = g_S - w x v - w x (w x r_T) at the tank origin and
+# o = r_T (tank origin from the F_S origin), all in B. Outputs: a = (n, rho x n) (6), the hub
+# right-hand side (q, rho x q) (6) (tank-origin terms included), then for the back substitution
+# rho (3), e1/g11 (3), e2/g22 (3), k0 (2): (ddth_y, ddth_z) = k0 - (e_i/g_ii) . (dv + dw x rho);
+# then l^4 cos^2(theta_z), l^2 (the singularity check of pend_red: det G, G_22)
 OUT_TANK_IN = ("fx", "fy", "fz", "dwx", "dwy", "dwz", "wx", "wy", "wz",
                "rTx", "rTy", "rTz", "xTx", "xTy", "xTz")
 # output: a_axial (specific force along the tank axis at the tank origin)
@@ -186,6 +194,49 @@ def _pendulum_reduced() -> Kernel:
     return _kernel("pr", s, tri + rhs + K + k0 + [g11 * g22, g22])  # det G, G_22: the check
 
 
+def _mode_reduced() -> Kernel:
+    """One pendulum eliminated in closed form (as `_pendulum_reduced`), straight from its
+    angles: the kinematics of `_pendulum_kinematics` with G^-1 E^T written out (e1/g11 =
+    (sy, 0, cy)/(l cz), e2/g22 = (sz cy, -cz, -sz sy)/l, proved below) and one division,
+    1/(m l^2 cz), for the four reciprocals. Everything in the chart's base axes B: the caller
+    rotates the two hub vectors into F_S when B is not F_S. Per mode this saves the tank-axes
+    vectors' round trip through memory, two thirds of the divisions, and the rotated K."""
+    s = _syms(MODE_RED_IN)
+    th_y, th_z, dth_y, dth_z, m, l_, h, dl, ddl, dh, ddh, tau_y, tau_z = s[0:13]
+    w, a0, o = sp.Matrix(s[13:16]), sp.Matrix(s[16:19]), sp.Matrix(s[19:22])
+    cy, sy, cz, sz, inv = _syms(("mr_cy", "mr_sy", "mr_cz", "mr_sz", "mr_inv"))
+    trig = {sp.cos(th_y): cy, sp.sin(th_y): sy, sp.cos(th_z): cz, sp.sin(th_z): sz}
+    kin = _pendulum_kinematics()
+    sub = dict(zip(kin.inputs, (th_y, th_z, dth_y, dth_z, l_, h, dl, ddl, dh, ddh),
+                   strict=True))
+    vals = kin.results
+    for sym, e in reversed(kin.assignments):  # inline the cse: expressions of the inputs
+        vals = [v.xreplace({sym: e}) for v in vals]
+    vals = [sp.expand(v.xreplace(sub)).xreplace(trig) for v in vals]
+    r, e1, e2, rd, ra, n = (sp.Matrix(vals[3 * k:3 * k + 3]) for k in range(6))
+    g11, g22 = vals[18], vals[19]
+    # G^-1 E^T with one division: inv = 1/(m l^2 cz)
+    i_lcz, i_l = m * l_ * inv, m * l_ * cz * inv  # 1/(l cz), 1/l
+    i_mg11, i_mg22 = m * l_**2 * inv**2, cz * inv  # 1/(m g11), 1/(m g22)
+    eh1 = sp.Matrix([sy, 0, cy]) * i_lcz
+    eh2 = sp.Matrix([sz * cy, -cz, -sz * sy]) * i_l
+    at = {cy: sp.cos(th_y), sy: sp.sin(th_y), cz: sp.cos(th_z), sz: sp.sin(th_z)}
+    for got in (eh1 * g11 - e1, eh2 * g22 - e2,
+                sp.Matrix([i_mg11 * m * g11 - 1, i_mg22 * m * g22 - 1])):
+        for c in got:
+            if sp.simplify(c.xreplace({inv: 1 / (m * l_**2 * cz)}).xreplace(at)) != 0:
+                raise AssertionError(f"mode_red: {c} != 0")
+    rho = o + r
+    W = a0 - w.cross(w.cross(r)) - 2 * w.cross(rd) - ra  # F/m of the point mass at rho
+    q = n * (m * n.dot(W)) - eh1 * tau_y - eh2 * tau_z
+    k0 = [eh1.dot(W) + tau_y * i_mg11, eh2.dot(W) + tau_z * i_mg22]
+    results = [*n, *rho.cross(n), *q, *rho.cross(q), *rho, *eh1, *eh2, *k0, g11 * g22, g22]
+    repl, reduced = sp.cse(results, symbols=sp.numbered_symbols("mr_c"), order="canonical")
+    pre = [(cy, sp.cos(th_y)), (sy, sp.sin(th_y)), (cz, sp.cos(th_z)), (sz, sp.sin(th_z)),
+           (inv, 1 / (m * l_ * l_ * cz))]
+    return Kernel("mr", pre + list(repl), list(reduced), inputs=list(s))
+
+
 def _rigid() -> tuple[Kernel, Kernel]:
     s = _syms(RIGID_IN)
     (v, w, m, c, cd, J), terms = _rigid_terms(s)
@@ -304,6 +355,6 @@ def body_kernels() -> dict[str, Kernel]:
     _rigid_kernel, rigid_out = _rigid()  # its terms are what rigid_sum/rigid_tot reproduce
     rigid_sum, rigid_tot = _rigid_sum()
     return {"hub": _hub(), "pend_kin": _pendulum_kinematics(), "pend": pend,
-            "pend_red": pend_red, "pend_out": pend_out,
+            "pend_red": pend_red, "mode_red": _mode_reduced(), "pend_out": pend_out,
             "rigid_sum": rigid_sum, "rigid_tot": rigid_tot,
             "rigid_out": rigid_out, "out_hub": _out_hub(), "out_tank": _out_tank()}

@@ -111,6 +111,35 @@ KERNEL_OUTPUTS: dict[str, tuple[tuple[str, int, str], ...]] = {
     "rigid_out": (("sums", 11, "+="),),
     "pend_out": (("sums", 11, "+="),),
 }
+# Where their inputs come from: (array, count) in input order; the default is one array `in`.
+# Reading straight from the state, input and parameter vectors saves packing an `in` array per
+# call (and the stalls of reading it back wider than it was written).
+KERNEL_INPUTS: dict[str, tuple[tuple[str, int], ...]] = {
+    "hub": (("in_x", 10), ("in_g", 3)),  # x[3..12] (q, v, omega), u[6..8] (g_N)
+    # the head (unused), m, c, cd, ca, J: the dry body's block of p, or a tank's liquid
+    "rigid_sum": (("in_h", 9), ("in_m", 1), ("in_c", 3), ("in_cd", 3), ("in_ca", 3),
+                  ("in_J", 6)),
+    # angles, rates, the mode's parameter block, its torques, the head in the chart's axes
+    "mode_red": (("in_th", 2), ("in_dth", 2), ("in_p", 7), ("in_tau", 2), ("in_hb", 9)),
+}
+C_UNUSED = ("pend_red",)  # the CasADi backend's form of mode_red (generator/assemble.py)
+# chart 1's base axes in tank components: (a, b, c)_B -> (a, -c, b)_T (docs/conventions.md)
+R_CHART1 = ((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0))
+
+
+def _chart_rows(tank: dict) -> list[dict]:
+    """Per chart: A = C_ST R_k (base axes -> F_S) and the tank origin in base axes, A^T r.
+    R_k permutes and flips signs only, so A is C_ST's entries exactly."""
+    C = [tank["C"][3 * i:3 * i + 3] for i in range(3)]
+    rows = []
+    for R in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)), R_CHART1:
+        A = [[sum(C[i][k] * R[k][j] for k in range(3) if R[k][j] != 0.0) + 0.0
+              for j in range(3)] for i in range(3)]
+        o = [sum(A[i][j] * tank["r"][i] for i in range(3)) + 0.0 for j in range(3)]
+        plain = all(A[i][j] == (1.0 if i == j else 0.0) for i in range(3) for j in range(3))
+        rows.append({"plain": int(plain), "A": [repr(A[i][j]) for i in range(3) for j in range(3)],
+                     "o": [repr(v) for v in o]})
+    return rows
 
 
 def _common(spec: VehicleSpec, meta: dict) -> dict:
@@ -164,16 +193,25 @@ def build_structured_context(pl: dict, spec: VehicleSpec, kernels: dict[str, Com
     """Context of the structured path: the per-body kernels and the vehicle's tables."""
     ks = []
     for key, kern in kernels.items():
+        if key in C_UNUSED:
+            continue
         segments = KERNEL_OUTPUTS.get(key, (("out", len(kern.results), "="),))
         if sum(n for _a, n, _op in segments) != len(kern.results):
             raise AssertionError(f"kernel {key}: output segments do not match its results")
         stores, it = [], iter(kern.results)
         for array, n, op in segments:
             stores += [{"lhs": f"{array}[{i}]", "op": op, "expr": next(it)} for i in range(n)]
-        ks.append({"name": key, "reads": kern.reads, "assigns": kern.assigns,
-                   "stores": stores, "arrays": [a for a, _n, _op in segments]})
+        sources = KERNEL_INPUTS.get(key, (("in", kern.n_inputs),))
+        if sum(n for _a, n in sources) != kern.n_inputs:
+            raise AssertionError(f"kernel {key}: input segments do not match its inputs")
+        where = [(a, i) for a, n in sources for i in range(n)]
+        reads = [{"name": r["name"], "array": where[r["index"]][0],
+                  "index": where[r["index"]][1]} for r in kern.reads]
+        ks.append({"name": key, "reads": reads, "assigns": kern.assigns, "stores": stores,
+                   "inputs": [a for a, _n in sources if any(r["array"] == a for r in reads)],
+                   "arrays": [a for a, _n, _op in segments]})
     tanks = [{"p": t["p"], "aligned": int(t["aligned"]), "r": [repr(v) for v in t["r"]],
-              "C": [repr(v) for v in t["C"]]} for t in pl["tanks"]]
+              "C": [repr(v) for v in t["C"]], "charts": _chart_rows(t)} for t in pl["tanks"]]
     return {
         **_common(spec, meta),
         "structured": True,
