@@ -66,11 +66,11 @@ OUT_HUB_IN = ("sm", "smrx", "smry", "smrz", "spx", "spy", "spz", "ske", "shx", "
               "gx", "gy", "gz", *(f"C{i}{j}" for i in range(3) for j in range(3)),
               "dvx", "dvy", "dvz", "dwx", "dwy", "dwz")
 # outputs: m_total, com_S (3), KE, PE, p_N (3), H_N (3), f_S (3), domega_S (3)
-MODE_RED_IN = ("th_y", "th_z", "dth_y", "dth_z", "m", "l", "h", "dl", "ddl", "dh", "ddh",
-               "tau_y", "tau_z", "wx", "wy", "wz", "ax", "ay", "az", "ox", "oy", "oz")
+MODE_RED_IN = ("cy", "sy", "cz", "sz", "dth_y", "dth_z", "m", "l", "h", "dl", "ddl", "dh",
+               "ddh", "tau_y", "tau_z", "wx", "wy", "wz", "ax", "ay", "az", "ox", "oy", "oz")
 # mode_red (xdot, one pendulum from its state): pend_kin and pend_red fused, in the axes B of
-# the mode's chart; w = omega_SN_S, a = g_S - w x v - w x (w x r_T) at the tank origin and
-# o = r_T (tank origin from the F_S origin), all in B. Outputs: a = (n, rho x n) (6), the hub
+# the mode's chart, from cos/sin of theta_y, theta_z; w = omega_SN_S, a = g_S - w x v
+# - w x (w x r_T) at the tank origin and o = r_T (tank origin from the F_S origin), all in B. Outputs: a = (n, rho x n) (6), the hub
 # right-hand side (q, rho x q) (6) (tank-origin terms included), then for the back substitution
 # rho (3), e1/g11 (3), e2/g22 (3), k0 (2): (ddth_y, ddth_z) = k0 - (e_i/g_ii) . (dv + dw x rho);
 # then l^4 cos^2(theta_z), l^2 (the singularity check of pend_red: det G, G_22)
@@ -195,46 +195,93 @@ def _pendulum_reduced() -> Kernel:
 
 
 def _mode_reduced() -> Kernel:
-    """One pendulum eliminated in closed form (as `_pendulum_reduced`), straight from its
-    angles: the kinematics of `_pendulum_kinematics` with G^-1 E^T written out (e1/g11 =
-    (sy, 0, cy)/(l cz), e2/g22 = (sz cy, -cz, -sz sy)/l, proved below) and one division,
-    1/(m l^2 cz), for the four reciprocals. Everything in the chart's base axes B: the caller
-    rotates the two hub vectors into F_S when B is not F_S. Per mode this saves the tank-axes
-    vectors' round trip through memory, two thirds of the divisions, and the rotated K."""
+    """One pendulum eliminated in closed form (the algebra of `_pendulum_reduced`) straight from
+    its angles' cosines and sines, in the axes B of its chart, projected on the rod's triad
+    b1 = n = x_B, b2 = (sy, 0, cy), b3 = (sz cy, -cz, -sz sy) (orthonormal, right-handed;
+    e1 = l cz b2, e2 = l b3, so G^-1 E^T is b2/(l cz), b3/l). With W = F/m of the bob (gravity
+    minus the known inertia force per unit mass), the rod's reaction is m (n . W) n, so the hub
+    gets a = (n, rho x n), rho x n = (o + h x_T) x n, and the right-hand side (q, rho x q),
+    q = m W_1 b1 - tau_y/(l cz) b2 - tau_z/l b3; the angles' accelerations are
+    (W_i - Q_i/m - b_i . (dv + dw x rho))/L_i (L = l cz, l). One division, 1/(m l^2 cz), for
+    the four reciprocals. Checked here against `_pendulum_kinematics` and `_pendulum_reduced`
+    at fixed points (the tests compare every model with the reference derivation)."""
     s = _syms(MODE_RED_IN)
-    th_y, th_z, dth_y, dth_z, m, l_, h, dl, ddl, dh, ddh, tau_y, tau_z = s[0:13]
-    w, a0, o = sp.Matrix(s[13:16]), sp.Matrix(s[16:19]), sp.Matrix(s[19:22])
-    cy, sy, cz, sz, inv = _syms(("mr_cy", "mr_sy", "mr_cz", "mr_sz", "mr_inv"))
-    trig = {sp.cos(th_y): cy, sp.sin(th_y): sy, sp.cos(th_z): cz, sp.sin(th_z): sz}
-    kin = _pendulum_kinematics()
-    sub = dict(zip(kin.inputs, (th_y, th_z, dth_y, dth_z, l_, h, dl, ddl, dh, ddh),
-                   strict=True))
-    vals = kin.results
-    for sym, e in reversed(kin.assignments):  # inline the cse: expressions of the inputs
-        vals = [v.xreplace({sym: e}) for v in vals]
-    vals = [sp.expand(v.xreplace(sub)).xreplace(trig) for v in vals]
-    r, e1, e2, rd, ra, n = (sp.Matrix(vals[3 * k:3 * k + 3]) for k in range(6))
-    g11, g22 = vals[18], vals[19]
-    # G^-1 E^T with one division: inv = 1/(m l^2 cz)
+    cy, sy, cz, sz, dty, dtz, m, l_, h, dl, ddl, dh, ddh, tau_y, tau_z = s[0:15]
+    w, a0, o = sp.Matrix(s[15:18]), sp.Matrix(s[18:21]), sp.Matrix(s[21:24])
+    inv = sp.Symbol("mr_inv", real=True)
+    b = [sp.Matrix([cz * cy, sz, -cz * sy]), sp.Matrix([sy, 0, cy]),
+         sp.Matrix([sz * cy, -cz, -sz * sy])]
+
+    def comps(vec: sp.Matrix) -> sp.Matrix:  # B components -> triad components
+        return sp.Matrix([bk.dot(vec) for bk in b])
+
+    xh = sp.Matrix([cz * cy, sy, sz * cy])  # x_T (= x_B) in the triad
+    r_b = h * xh + sp.Matrix([-l_, 0, 0])
+    rd_b = dh * xh + sp.Matrix([-dl, l_ * dty * cz, l_ * dtz])
+    ra_b = ddh * xh + sp.Matrix([-ddl + l_ * (dty**2 * cz**2 + dtz**2),
+                                 2 * dl * dty * cz - 2 * l_ * dty * dtz * sz,
+                                 2 * dl * dtz + l_ * dty**2 * cz * sz])
+    w_b, a_b = comps(w), comps(a0)
+    W = a_b - (w_b.dot(r_b) * w_b - w.dot(w) * r_b) - 2 * w_b.cross(rd_b) - ra_b
     i_lcz, i_l = m * l_ * inv, m * l_ * cz * inv  # 1/(l cz), 1/l
-    i_mg11, i_mg22 = m * l_**2 * inv**2, cz * inv  # 1/(m g11), 1/(m g22)
-    eh1 = sp.Matrix([sy, 0, cy]) * i_lcz
-    eh2 = sp.Matrix([sz * cy, -cz, -sz * sy]) * i_l
-    at = {cy: sp.cos(th_y), sy: sp.sin(th_y), cz: sp.cos(th_z), sz: sp.sin(th_z)}
-    for got in (eh1 * g11 - e1, eh2 * g22 - e2,
-                sp.Matrix([i_mg11 * m * g11 - 1, i_mg22 * m * g22 - 1])):
-        for c in got:
-            if sp.simplify(c.xreplace({inv: 1 / (m * l_**2 * cz)}).xreplace(at)) != 0:
-                raise AssertionError(f"mode_red: {c} != 0")
-    rho = o + r
-    W = a0 - w.cross(w.cross(r)) - 2 * w.cross(rd) - ra  # F/m of the point mass at rho
-    q = n * (m * n.dot(W)) - eh1 * tau_y - eh2 * tau_z
-    k0 = [eh1.dot(W) + tau_y * i_mg11, eh2.dot(W) + tau_z * i_mg22]
-    results = [*n, *rho.cross(n), *q, *rho.cross(q), *rho, *eh1, *eh2, *k0, g11 * g22, g22]
+    i_mlcz, i_ml = l_ * inv, l_ * cz * inv  # 1/(m l cz), 1/(m l)
+    Q = [m * W[0], -tau_y * i_lcz, -tau_z * i_l]
+    q = b[0] * Q[0] + b[1] * Q[1] + b[2] * Q[2]
+    k0 = [(W[1] + tau_y * i_mlcz) * i_lcz, (W[2] + tau_z * i_ml) * i_l]
+    pivot = o + sp.Matrix([h, 0, 0])
+    rho = pivot - l_ * b[0]
+    results = [*b[0], *pivot.cross(b[0]), *q, *rho.cross(q), *rho, *(b[1] * i_lcz),
+               *(b[2] * i_l), *k0, l_**4 * cz**2, l_**2]
+    _check_mode_reduced(s, inv, results)
     repl, reduced = sp.cse(results, symbols=sp.numbered_symbols("mr_c"), order="canonical")
-    pre = [(cy, sp.cos(th_y)), (sy, sp.sin(th_y)), (cz, sp.cos(th_z)), (sz, sp.sin(th_z)),
-           (inv, 1 / (m * l_ * l_ * cz))]
-    return Kernel("mr", pre + list(repl), list(reduced), inputs=list(s))
+    return Kernel("mr", [(inv, 1 / (m * l_ * l_ * cz))] + list(repl), list(reduced),
+                  inputs=list(s))
+
+
+def _check_mode_reduced(s: list[sp.Symbol], inv: sp.Symbol, results: list) -> None:
+    """mode_red equals pend_kin followed by pend_red (tank at o, axes B) at fixed points."""
+    kin, red = _pendulum_kinematics(), _pendulum_reduced()
+
+    def run(k: Kernel, vals: list) -> list:
+        env = dict(zip(k.inputs, vals, strict=True))
+        for sym, e in k.assignments:
+            env[sym] = e.xreplace(env).evalf(30)
+        return [e.xreplace(env).evalf(30) for e in k.results]
+
+    for pt in range(3):
+        th_y, th_z = sp.Rational(3 + pt, 7), sp.Rational(-2 - pt, 5)
+        rest = [sp.Rational(k * 7 % 11 - 5 + pt, 3 + k % 4) for k in range(20)]
+        dty, dtz, l_, h, dl, ddl, dh, ddh, tau_y, tau_z = rest[0:10]
+        l_, m = abs(l_) + 1, abs(rest[19]) + 1
+        v, w, g, o = [0, 0, 0], rest[10:13], rest[13:16], rest[16:19]
+        kt = run(kin, [th_y, th_z, dty, dtz, l_, h, dl, ddl, dh, ddh])
+        vec = [kt[3 * k:3 * k + 3] for k in range(6)]
+        r = [o[i] + vec[0][i] for i in range(3)]
+        pr = run(red, v + w + g + [m, tau_y, tau_z] + r + vec[1] + vec[2] + vec[3] + vec[4]
+                 + vec[5] + kt[18:20])
+        wm, om = sp.Matrix(w), sp.Matrix(o)
+        a0 = sp.Matrix(g) - wm.cross(wm.cross(om))  # v = 0
+        cyv, syv, czv, szv = (f(a).evalf(30) for f, a in ((sp.cos, th_y), (sp.sin, th_y),
+                                                          (sp.cos, th_z), (sp.sin, th_z)))
+        env = dict(zip(s, [cyv, syv, czv, szv, dty, dtz, m, l_, h, dl, ddl, dh, ddh,
+                           tau_y, tau_z, *w, *a0, *o], strict=True))
+        env[inv] = 1 / (m * l_**2 * czv)
+        got = [sp.sympify(e).xreplace(env).evalf(30) for e in results]
+        aa = got[0:6]
+        tri = [m * aa[i] * aa[j] for i, j in TRI]
+        K = pr[27:39]
+        th_dd = []  # k0 - K (dv, dw) against k0 - e_i . (dv + dw x rho) for unit (dv, dw)
+        for k in range(6):
+            dv, dw = sp.Matrix([1 if k == i else 0 for i in range(3)]), sp.Matrix(
+                [1 if k == 3 + i else 0 for i in range(3)])
+            acc = dv + dw.cross(sp.Matrix(got[12:15]))
+            th_dd += [got[21] - sp.Matrix(got[15:18]).dot(acc) - (pr[39] - K[k]),
+                      got[22] - sp.Matrix(got[18:21]).dot(acc) - (pr[40] - K[6 + k])]
+        diffs = ([t - p for t, p in zip(tri, pr[0:21], strict=True)]
+                 + [got[6 + k] - pr[21 + k] for k in range(6)] + th_dd
+                 + [got[23] - pr[41], got[24] - pr[42]])
+        if max(abs(d) for d in diffs) > 1e-20:
+            raise AssertionError("mode_red differs from pend_kin + pend_red")
 
 
 def _rigid() -> tuple[Kernel, Kernel]:

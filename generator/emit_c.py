@@ -120,7 +120,7 @@ KERNEL_INPUTS: dict[str, tuple[tuple[str, int], ...]] = {
     "rigid_sum": (("in_h", 9), ("in_m", 1), ("in_c", 3), ("in_cd", 3), ("in_ca", 3),
                   ("in_J", 6)),
     # angles, rates, the mode's parameter block, its torques, the head in the chart's axes
-    "mode_red": (("in_th", 2), ("in_dth", 2), ("in_p", 7), ("in_tau", 2), ("in_hb", 9)),
+    "mode_red": (("in_cs", 4), ("in_dth", 2), ("in_p", 7), ("in_tau", 2), ("in_hb", 9)),
 }
 C_UNUSED = ("pend_red",)  # the CasADi backend's form of mode_red (generator/assemble.py)
 # chart 1's base axes in tank components: (a, b, c)_B -> (a, -c, b)_T (docs/conventions.md)
