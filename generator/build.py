@@ -200,11 +200,10 @@ def build(
 
 def _kernel_calls(n_tanks: int, n_modes: int) -> dict[str, dict[str, int]]:
     """How often one call of the C xdot / outputs function evaluates each per-body kernel."""
-    xdot = {"hub": 1, "rigid_sum": 1 + n_tanks, "rigid_tot": 1, "pend_kin": n_modes,
-            "pend_red": n_modes}
-    out = {**xdot, "rigid_out": 1 + n_tanks, "pend_out": n_modes, "out_hub": 1,
-           "out_tank": n_tanks}
-    out["hub"], out["pend_kin"] = 2, 2 * n_modes
+    xdot = {"hub": 1, "rigid_sum": 1 + n_tanks, "rigid_tot": 1, "mode_red": n_modes}
+    out = {**xdot, "rigid_out": 1 + n_tanks, "pend_kin": n_modes, "pend_out": n_modes,
+           "out_hub": 1, "out_tank": n_tanks}
+    out["hub"] = 2
     return {"xdot": xdot, "outputs": out}
 
 

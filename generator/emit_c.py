@@ -7,6 +7,8 @@ kernels (the same assignment lists the CasADi emitter uses).
 from __future__ import annotations
 
 import math
+from decimal import Context, Decimal
+from fractions import Fraction
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
@@ -127,6 +129,41 @@ C_UNUSED = ("pend_red",)  # the CasADi backend's form of mode_red (generator/ass
 R_CHART1 = ((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0))
 
 
+def _trig_constants() -> dict:
+    """Constants of the template's cos_sin_all: pi/2 in three parts for Cody and Waite's
+    reduction (the first two of 33 significant bits, so k * part is exact for |k| < 2^20; pi
+    from Machin's formula in 60-digit decimals), 2/pi, and the Taylor coefficients (-1)^k/n!
+    (sin to x^17, cos to x^16: the first term left out is below 1e-19 on |x| <= pi/4), all
+    correctly rounded (Fraction -> float): the same text on every machine."""
+    ctx = Context(prec=60)
+
+    def atan_inv(n: int) -> Decimal:  # arctan(1/n) by its series
+        x = ctx.divide(Decimal(1), Decimal(n))
+        x2, term, total, k = ctx.multiply(x, x), x, x, 1
+        while abs(term) > Decimal("1e-59"):
+            term = ctx.minus(ctx.multiply(term, x2))
+            k += 2
+            total = ctx.add(total, ctx.divide(term, Decimal(k)))
+        return total
+
+    half_pi = Fraction(ctx.multiply(Decimal(2), ctx.subtract(ctx.multiply(Decimal(4),
+                                                                          atan_inv(5)),
+                                                             atan_inv(239))))
+    rest, parts = half_pi, []
+    for _ in range(2):
+        e = math.frexp(float(rest))[1]
+        part = Fraction(math.floor(rest * 2**(33 - e)), 2**(33 - e))  # its 33 leading bits
+        parts.append(float(part))
+        rest -= part
+    parts.append(float(rest))
+
+    def coef(n: int) -> str:
+        return repr(float(Fraction((-1) ** (n // 2), math.factorial(n))))
+
+    return {"pio2": [repr(v) for v in parts], "two_over_pi": repr(float(1 / half_pi)),
+            "s": [coef(n) for n in range(3, 18, 2)], "c": [coef(n) for n in range(4, 17, 2)]}
+
+
 def _chart_rows(tank: dict) -> list[dict]:
     """Per chart: A = C_ST R_k (base axes -> F_S) and the tank origin in base axes, A^T r.
     R_k permutes and flips signs only, so A is C_ST's entries exactly."""
@@ -220,6 +257,7 @@ def build_structured_context(pl: dict, spec: VehicleSpec, kernels: dict[str, Com
         "modes": [{"tank": m["tank"], "p": m["p"]} for m in pl["modes"]],
         "tri": TRI,
         "moments": MOMENTS,
+        "trig": _trig_constants(),
     }
 
 

@@ -219,14 +219,14 @@ def test_kernels_are_vehicle_independent_and_manifest_records_costs(pair):
     src1 = (f1["c"].folder / "one_tank_model.c").read_text()
     src2 = (f2["c"].folder / "alina_like_model.c").read_text()
     kernels = [k for k in man1["c_function_bytes"] if k.startswith("k_")]
-    assert {"k_pend", "k_pend_red", "k_rigid_sum", "k_rigid_tot", "k_hub"} <= set(kernels)
+    assert {"k_pend", "k_mode_red", "k_rigid_sum", "k_rigid_tot", "k_hub"} <= set(kernels)
     for k in kernels:
         assert man1["c_function_bytes"][k] == man2["c_function_bytes"][k], k
         start = src1.index(f"static void {k}(")
         body = src1[start: src1.index("\n}\n", start)]
         assert body in src2, k
     for man in (man1, man2):
-        assert set(man["operations"]) >= {"pend", "pend_red", "rigid_sum", "rigid_tot", "hub"}
+        assert set(man["operations"]) >= {"pend", "mode_red", "rigid_sum", "rigid_tot", "hub"}
         assert all(v["sympy_ops"] > 0 for v in man["operations"].values())
         assert set(man["c_function_bytes"]) >= {f"{man['name']}_{f}" for f in
                                                 ("xdot", "outputs", "mass_matrix", "forcing",
