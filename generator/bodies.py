@@ -316,6 +316,20 @@ def _moments(m, c, cd, ca, J6) -> list:
             *(mcd[i] * c[j] for i in range(3) for j in range(3)), *mc.cross(ca)]
 
 
+def _rigid_sum_aligned() -> Kernel:
+    """rigid_sum of an axis-aligned tank's nonsloshing liquid (C_ST = I): its CoM at
+    r_T + h0 x_S moves along x_S and its inertia is diagonal, so a third of the moments vanish
+    and are not summed. Inputs: the tank's parameter block (m0, h0, I0_xx, I0_yy, I0_zz, dh0,
+    ddh0) and r_T."""
+    s = _syms(("m0", "h0", "I0xx", "I0yy", "I0zz", "dh0", "ddh0", "rx", "ry", "rz"))
+    m0, h0, ixx, iyy, izz, dh0, ddh0, rx, ry, rz = s
+    c = sp.Matrix([rx + h0, ry, rz])
+    cd, ca = sp.Matrix([dh0, 0, 0]), sp.Matrix([ddh0, 0, 0])
+    zero = sp.S.Zero
+    return _kernel("ra", s, [sp.sympify(e) for e in _moments(m0, c, cd, ca,
+                                                             [ixx, iyy, izz, zero, zero, zero])])
+
+
 def _rigid_sum() -> tuple[Kernel, Kernel]:
     """All rigid bodies rotate with F_S, so their Kane terms are linear in a few moments:
     mass M, s = sum m c, P = sum m c c^T, J = sum J_i, sd = sum m c', sdd = sum m c'',
@@ -403,5 +417,6 @@ def body_kernels() -> dict[str, Kernel]:
     rigid_sum, rigid_tot = _rigid_sum()
     return {"hub": _hub(), "pend_kin": _pendulum_kinematics(), "pend": pend,
             "pend_red": pend_red, "mode_red": _mode_reduced(), "pend_out": pend_out,
-            "rigid_sum": rigid_sum, "rigid_tot": rigid_tot,
+            "rigid_sum": rigid_sum, "rigid_sum_aligned": _rigid_sum_aligned(),
+            "rigid_tot": rigid_tot,
             "rigid_out": rigid_out, "out_hub": _out_hub(), "out_tank": _out_tank()}

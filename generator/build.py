@@ -128,7 +128,8 @@ def build(
         kernels = load_kernels(kernel_cache, key)
         source = plan(spec)
         ctx = build_structured_context(source, spec, kernels, meta)
-        calls = _kernel_calls(len(spec.tanks), spec.n_modes)
+        calls = _kernel_calls(len(spec.tanks), sum(t.axis_aligned for t in spec.tanks),
+                              spec.n_modes)
         ops = {k: {"sympy_ops": kern.sympy_ops, "assignments": kern.n_assignments}
                for k, kern in kernels.items()}
     say(f"  kernels ready in {time.perf_counter() - t:.1f} s; emitting")
@@ -198,9 +199,10 @@ def build(
     return BuildResult(spec.name, out_dir, False, dt)
 
 
-def _kernel_calls(n_tanks: int, n_modes: int) -> dict[str, dict[str, int]]:
+def _kernel_calls(n_tanks: int, n_aligned: int, n_modes: int) -> dict[str, dict[str, int]]:
     """How often one call of the C xdot / outputs function evaluates each per-body kernel."""
-    xdot = {"hub": 1, "rigid_sum": 1 + n_tanks, "rigid_tot": 1, "mode_red": n_modes}
+    xdot = {"hub": 1, "rigid_sum": 1 + n_tanks - n_aligned, "rigid_sum_aligned": n_aligned,
+            "rigid_tot": 1, "mode_red": n_modes}
     out = {**xdot, "rigid_out": 1 + n_tanks, "pend_kin": n_modes, "pend_out": n_modes,
            "out_hub": 1, "out_tank": n_tanks}
     out["hub"] = 2

@@ -108,6 +108,7 @@ def _names(names, macro_prefix: str) -> list[dict]:
 # Accumulating in place saves a copy and a loop per body; the template passes the arrays.
 KERNEL_OUTPUTS: dict[str, tuple[tuple[str, int, str], ...]] = {
     "rigid_sum": (("mom", 34, "+="),),
+    "rigid_sum_aligned": (("mom", 34, "+="),),
     "rigid_tot": (("tri", 21, "+="), ("rhs", 6, "+=")),
     "pend_red": (("tri", 21, "+="), ("rhs", 6, "+="), ("keep", 14, "="), ("chk", 2, "=")),
     "rigid_out": (("sums", 11, "+="),),
@@ -121,6 +122,7 @@ KERNEL_INPUTS: dict[str, tuple[tuple[str, int], ...]] = {
     # the head (unused), m, c, cd, ca, J: the dry body's block of p, or a tank's liquid
     "rigid_sum": (("in_h", 9), ("in_m", 1), ("in_c", 3), ("in_cd", 3), ("in_ca", 3),
                   ("in_J", 6)),
+    "rigid_sum_aligned": (("in_q", 7), ("in_r", 3)),  # the tank's block of p, r_T
     # angles, rates, the mode's parameter block, its torques, the head in the chart's axes
     "mode_red": (("in_cs", 4), ("in_dth", 2), ("in_p", 7), ("in_tau", 2), ("in_hb", 9)),
 }
@@ -237,7 +239,10 @@ def build_structured_context(pl: dict, spec: VehicleSpec, kernels: dict[str, Com
             raise AssertionError(f"kernel {key}: output segments do not match its results")
         stores, it = [], iter(kern.results)
         for array, n, op in segments:
-            stores += [{"lhs": f"{array}[{i}]", "op": op, "expr": next(it)} for i in range(n)]
+            for i in range(n):
+                expr = next(it)
+                if not (op == "+=" and expr == "0"):  # x += 0 is no operation C may drop
+                    stores.append({"lhs": f"{array}[{i}]", "op": op, "expr": expr})
         sources = KERNEL_INPUTS.get(key, (("in", kern.n_inputs),))
         if sum(n for _a, n in sources) != kern.n_inputs:
             raise AssertionError(f"kernel {key}: input segments do not match its inputs")
