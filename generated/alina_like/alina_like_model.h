@@ -4,8 +4,13 @@
  * Do not edit: regenerate with `python -m generator build`.
  *
  * Frames, angles, signs and units: docs/conventions.md. All SI.
- * Every function returns 0 on success and -1 when the mass matrix is not positive definite
- * (a pendulum at its chart's joint singularity |theta_z| = 90 deg, or non-physical parameters).
+ * Every function returns 0 on success or an error code, and then leaves its output untouched
+ * (never a silent NaN): ALINA_LIKE_ERR_SINGULAR when the mass matrix is not positive definite (a
+ * pendulum within ~1e-6 rad of its chart's joint singularity |theta_z| = 90 deg, a zero mass or
+ * length, non-finite parameters), ALINA_LIKE_ERR_QUATERNION when the attitude quaternion q_SN
+ * is zero or not finite (|q|^2 outside [DBL_MIN, DBL_MAX]: xdot, outputs, accelerations,
+ * forcing and rk4_step divide by it; the mass matrix does not depend on q). rk4_step returns
+ * the first failing stage's code.
  *
  * Pendulum charts: each mode's angle pair is taken in one of two charts, 0 (the base frame is
  * the tank frame) or 1 (the tank frame rotated by +90 deg about x_T), whose singular rod
@@ -30,6 +35,8 @@ extern "C" {
 #define ALINA_LIKE_NY 221  /* outputs */
 #define ALINA_LIKE_N_MODES 24  /* slosh pendula */
 #define ALINA_LIKE_N_SPEEDS 54  /* generalized speeds */
+#define ALINA_LIKE_ERR_SINGULAR (-1)  /* mass matrix not positive definite */
+#define ALINA_LIKE_ERR_QUATERNION (-2)  /* attitude quaternion zero or not finite */
 #define ALINA_LIKE_CHART_ENTER_SIN 0.8660254037844386  /* chart 0 -> 1: |x_B . y_T| > sin(60.0 deg) */
 #define ALINA_LIKE_CHART_LEAVE_SIN 0.49999999999999994  /* chart 1 -> 0: |x_B . y_T| < sin(30.0 deg) */
 

@@ -208,6 +208,8 @@ class CModel(Model):
         ptrs = [(a.ctypes.data_as(_IP) if a.dtype == np.intc else a.ctypes.data_as(_DP))
                 if isinstance(a, np.ndarray) else a for a in args]
         status = self._lib[f"{self.name}_{fn}"](*ptrs, out.ctypes.data_as(_DP))
+        if status == -2:  # <NAME>_ERR_QUATERNION
+            raise ModelError(f"{self.name}_{fn}: attitude quaternion q_SN is zero or not finite")
         if status != 0:
             raise ModelError(f"{self.name}_{fn}: mass matrix not positive definite "
                              "(pendulum at its joint singularity?)")
