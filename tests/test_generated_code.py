@@ -178,3 +178,131 @@ def test_failed_build_leaves_previous_output_intact(tmp_path, monkeypatch):
     assert before == after
     assert sorted(p.name for p in tmp_path.iterdir()) == ["one_tank"]  # no temp folder left
     shutil.rmtree(tmp_path / "one_tank")
+
+
+QUATERNION_HARNESS = r"""
+#include <math.h>
+#include <stdio.h>
+#include "{name}_model.h"
+#define SENTINEL 12345.0
+static int untouched(const double *v, int n)
+{{
+    int i;
+    for (i = 0; i < n; ++i) if (v[i] != SENTINEL) return 0;
+    return 1;
+}}
+static void fill(double *v, int n)
+{{
+    int i;
+    for (i = 0; i < n; ++i) v[i] = SENTINEL;
+}}
+/* one line per attitude: the codes of xdot, outputs, accelerations, forcing, rk4_step, each
+ * followed by 1 if its output was left untouched (failure) or is all finite (success) */
+int main(void) {{
+    static double x[{NAME}_NX], u[{NAME}_NU], xd[{NAME}_NX], y[{NAME}_NY], f[{NAME}_N_SPEEDS];
+    static double xn[{NAME}_NX];
+    const double scale[] = {{0.0, NAN, INFINITY, 1e160, 1e-160, 2.0, -1.0}};
+    int k, i;
+    u[{NAME}_U_F_S_x] = 1000.0;
+    for (k = 0; k < 7; ++k) {{
+        int r[5], ok[5];
+        for (i = 0; i < {NAME}_NX; ++i) x[i] = {name}_initial_state[i];
+        for (i = 3; i < 7; ++i) x[i] *= scale[k];
+        if (k == 1) x[3] = 1.0;  /* a unit q_0 and NaN in the others */
+        fill(xd, {NAME}_NX); fill(y, {NAME}_NY); fill(f, {NAME}_N_SPEEDS); fill(xn, {NAME}_NX);
+        r[0] = {name}_xdot(x, u, {name}_nominal_params, xd);
+        r[1] = {name}_outputs(x, u, {name}_nominal_params, y);
+        r[2] = {name}_accelerations(x, u, {name}_nominal_params, y);
+        r[3] = {name}_forcing(x, u, {name}_nominal_params, f);
+        r[4] = {name}_rk4_step(x, u, {name}_nominal_params, 0.01, xn);
+        ok[0] = r[0] ? untouched(xd, {NAME}_NX) : isfinite(xd[0]) && isfinite(xd[{NAME}_NX - 1]);
+        ok[1] = r[1] ? untouched(y, {NAME}_NY) : isfinite(y[0]) && isfinite(y[{NAME}_NY - 1]);
+        ok[2] = r[2] ? untouched(y, {NAME}_NY) : isfinite(y[12]);
+        ok[3] = r[3] ? untouched(f, {NAME}_N_SPEEDS) : isfinite(f[0]);
+        ok[4] = r[4] ? untouched(xn, {NAME}_NX) : isfinite(xn[3]) && isfinite(xn[7]);
+        for (i = 0; i < 5; ++i) printf("%d %d ", r[i], ok[i]);
+        printf("\n");
+    }}
+    printf("%d %d\n", {NAME}_ERR_SINGULAR, {NAME}_ERR_QUATERNION);
+    return 0;
+}}
+"""
+
+
+@pytest.mark.parametrize("name", ["one_tank", "alina_like"])
+def test_bad_quaternion_is_an_error_code_not_a_nan(tmp_path, model_of, name):
+    """Issue 27: q_SN = 0, a NaN or infinite component, |q|^2 overflowing or underflowing:
+    every function that divides by |q|^2 returns <NAME>_ERR_QUATERNION and leaves its output
+    untouched (the header's promise); a non-unit q (2 q, -q) is still a valid attitude."""
+    gen = ROOT / "generated" / name
+    (tmp_path / "main.c").write_text(QUATERNION_HARNESS.format(name=name, NAME=name.upper()))
+    exe = tmp_path / "harness"
+    res = subprocess.run(["cc", *STRICT, "-O1", f"-I{gen}", str(gen / f"{name}_model.c"),
+                          str(tmp_path / "main.c"), "-o", str(exe), "-lm"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    lines = subprocess.run([str(exe)], capture_output=True, text=True,
+                           check=True).stdout.splitlines()
+    singular, quaternion = map(int, lines[-1].split())
+    assert (singular, quaternion) == (-1, -2)
+    for k, line in enumerate(lines[:-1]):
+        vals = list(map(int, line.split()))
+        codes, ok = vals[0::2], vals[1::2]
+        assert all(ok), (k, line)  # untouched on failure, finite on success
+        assert codes == ([quaternion] * 5 if k < 5 else [0] * 5), (k, line)
+    m = model_of(name, "c")
+    x = m.initial_state()
+    x[3:7] = 0.0
+    from slosh.runtime.core.model import ModelError
+    with pytest.raises(ModelError, match="quaternion"):
+        m.xdot(x, np.zeros(m.nu), m.nominal_params())
+
+
+TRIG_HARNESS = r"""
+#include "{name}_model.c"
+#include <stdio.h>
+#include <stdlib.h>
+#define N 200000
+/* cos_sin_all (the pendulum angles' trigonometry in xdot) against libm: the largest absolute
+ * difference over random angles in +-R, and whether the libm fallback is exact */
+int main(void) {{
+    static double th[N], c[N], s[N];
+    const double range[] = {{0.8, 4.0, 100.0, 1e5}};
+    double worst = 0.0;
+    int i, j, exact = 1;
+    srand(7);
+    for (j = 0; j < 4; ++j) {{
+        for (i = 0; i < N; ++i) th[i] = range[j] * (2.0 * rand() / RAND_MAX - 1.0);
+        th[0] = 0.0; th[1] = -0.0; th[2] = range[j]; th[3] = -range[j];
+        cos_sin_all(th, N, c, s);
+        for (i = 0; i < N; ++i) {{
+            const double d = fmax(fabs(c[i] - cos(th[i])), fabs(s[i] - sin(th[i])));
+            if (!(d <= worst)) worst = d;
+        }}
+    }}
+    th[5] = 2e5;  /* beyond the reduction's range: libm for all */
+    th[6] = NAN;
+    cos_sin_all(th, N, c, s);
+    for (i = 0; i < N; ++i) {{
+        if (i != 6 && (c[i] != cos(th[i]) || s[i] != sin(th[i]))) exact = 0;
+    }}
+    exact = exact && isnan(c[6]) && isnan(s[6]);
+    printf("%.6g %d\n", worst, exact);
+    return 0;
+}}
+"""
+
+
+def test_inline_trigonometry_agrees_with_libm(tmp_path):
+    """xdot takes cos/sin of the pendulum angles from its own call-free loop (model.c.j2
+    cos_sin_all, for speed): within 2.3e-16 of libm for |theta| up to 1e5 (2 ulp of 1), and
+    libm itself beyond that and for NaN."""
+    gen = ROOT / "generated" / "one_tank"
+    (tmp_path / "main.c").write_text(TRIG_HARNESS.format(name="one_tank"))
+    exe = tmp_path / "trig"
+    res = subprocess.run(["cc", "-std=c99", "-O2", f"-I{gen}", str(tmp_path / "main.c"), "-o",
+                          str(exe), "-lm"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    worst, exact = subprocess.run([str(exe)], capture_output=True, text=True,
+                                  check=True).stdout.split()
+    assert float(worst) <= 2.3e-16 and exact == "1", (worst, exact)
