@@ -70,10 +70,10 @@ MODE_RED_IN = ("cy", "sy", "cz", "sz", "dth_y", "dth_z", "m", "l", "h", "dl", "d
                "ddh", "tau_y", "tau_z", "wx", "wy", "wz", "ax", "ay", "az", "ox", "oy", "oz")
 # mode_red (xdot, one pendulum from its state): pend_kin and pend_red fused, in the axes B of
 # the mode's chart, from cos/sin of theta_y, theta_z; w = omega_SN_S, a = g_S - w x v
-# - w x (w x r_T) at the tank origin and o = r_T (tank origin from the F_S origin), all in B. Outputs: a = (n, rho x n) (6), the hub
-# right-hand side (q, rho x q) (6) (tank-origin terms included), then for the back substitution
-# rho (3), e1/g11 (3), e2/g22 (3), k0 (2): (ddth_y, ddth_z) = k0 - (e_i/g_ii) . (dv + dw x rho);
-# then l^4 cos^2(theta_z), l^2 (the singularity check of pend_red: det G, G_22)
+# - w x (w x r_T) at the tank origin and o = r_T (tank origin from the F_S origin), all in B.
+# Outputs: a = (n, rho x n) (6), the hub right-hand side (q, rho x q) (6), then for the back
+# substitution rho (3), e1/g11 (3), e2/g22 (3), k0 (2): (ddth_y, ddth_z) = k0 - (e_i/g_ii) .
+# (dv + dw x rho); then l^4 cos^2(theta_z), l^2 (the singularity check of pend_red: det G, G_22)
 OUT_TANK_IN = ("fx", "fy", "fz", "dwx", "dwy", "dwz", "wx", "wy", "wz",
                "rTx", "rTy", "rTz", "xTx", "xTy", "xTz")
 # output: a_axial (specific force along the tank axis at the tank origin)
