@@ -179,12 +179,32 @@ def blocks(pl: dict, x, u, p, call: Call, zero=0.0, chart=None,
     return Blocks(A, B, D, f_h, f_p, kin)
 
 
+def _rot_t(C: Sequence[float], v: Sequence) -> list:
+    return [C[k] * v[0] + C[3 + k] * v[1] + C[6 + k] * v[2] for k in range(3)]
+
+
+def _tank_to_base(vec: list, k, select: Select | None) -> list:
+    """The inverse of `_base_to_tank`: (a, b, c)_T -> (a, c, -b)_M in chart 1 (exact)."""
+    if select is None:
+        return [vec[0], vec[2], -vec[1]] if k else vec
+    return [vec[0], select(k, vec[2], vec[1]), select(k, -vec[1], vec[2])]
+
+
+def _cross(a: Sequence, b: Sequence) -> list:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
 def xdot(pl: dict, x, u, p, call: Call, sqrt: Callable, zero=0.0, chart=None,
-         select: Select | None = None) -> tuple[list, list]:
-    """(xdot, generalized accelerations). Every pendulum is eliminated in closed form by its
-    `pend_red` kernel (generator/bodies.py), the 6x6 hub system solved by Cholesky, and the
-    angle accelerations follow from its back-substitution terms: the block elimination of
-    generator/structured_solve.py with the per-pendulum algebra done symbolically."""
+         select: Select | None = None, trig: tuple[Callable, Callable] | None = None
+         ) -> tuple[list, list]:
+    """(xdot, generalized accelerations), the steps of the C template's speeds_dot_hub: every
+    pendulum eliminated in closed form by its `mode_red` kernel in its chart's base axes
+    (generator/bodies.py; the hub vectors rotated into and out of F_S), the 6x6 hub system
+    solved by Cholesky, then the angle accelerations k0 - (e_i/g_ii) . (dv + dw x rho).
+    trig = (cos, sin) of the scalar type (default: math's)."""
+    import math
+
+    cos, sin = trig if trig is not None else (math.cos, math.sin)
     v, w, _gN, kin, g, _C = _hub(x, u, call)
     head = v + w + g
     tri = [zero] * 21
@@ -193,25 +213,47 @@ def xdot(pl: dict, x, u, p, call: Call, sqrt: Callable, zero=0.0, chart=None,
     rc = _rigid_bodies(pl, p, head, call, zero)
     _add(tri, rc)
     _add(rhs, rc, 21)
+    wv = _cross(w, v)
+
+    def to_base(tk: dict, vec: list, k) -> list:  # F_S -> the chart's base axes
+        return _tank_to_base(vec if tk["aligned"] else _rot_t(tk["C"], vec), k, select)
+
+    def from_base(tk: dict, vec: list, k) -> list:
+        vec = vec if chart is None else _base_to_tank(vec, k, select)
+        return vec if tk["aligned"] else _rot(tk["C"], vec)
+
     keep = []
+    n2 = 2 * pl["n_modes"]
     for j, md in enumerate(pl["modes"]):
-        inp, _r, _rd = _mode_inputs(pl, j, md, x, u, p, head, call, chart, select)
-        pr = call("pend_red", inp)
-        _add(tri, pr)
-        _add(rhs, pr, 21)
-        keep.append([pr[27 + k] for k in range(14)])  # K, k0
+        tk = pl["tanks"][md["tank"]]
+        k = 0 if chart is None else chart[j]
+        rt = tk["r"]
+        ww = _cross(w, _cross(w, rt))
+        a_t = [g[i] - wv[i] - ww[i] for i in range(3)]  # at the tank origin, per unit mass
+        hb = to_base(tk, w, k) + to_base(tk, a_t, k) + to_base(tk, list(rt), k)
+        th_y, th_z = x[13 + 2 * j], x[14 + 2 * j]
+        out = call("mode_red", [cos(th_y), sin(th_y), cos(th_z), sin(th_z),
+                                x[13 + n2 + 2 * j], x[14 + n2 + 2 * j]]
+                   + [p[md["p"] + i] for i in range(7)] + [u[9 + 2 * j], u[10 + 2 * j]] + hb)
+        m = p[md["p"]]
+        aa = from_base(tk, list(out[0:3]), k) + from_base(tk, list(out[3:6]), k)
+        ff = from_base(tk, list(out[6:9]), k) + from_base(tk, list(out[9:12]), k)
+        for t, (i, jj) in enumerate(TRI):
+            tri[t] = tri[t] + m * aa[i] * aa[jj]
+        _add(rhs, ff)
+        keep.append((tk, k, [out[12 + i] for i in range(11)]))
     A = [[zero] * 6 for _ in range(6)]
-    for k, (i, jj) in enumerate(TRI):
-        A[i][jj] = A[jj][i] = tri[k]
+    for t, (i, jj) in enumerate(TRI):
+        A[i][jj] = A[jj][i] = tri[t]
     acc_h = cholesky_solve(A, rhs, sqrt)
     acc_p = []
-    for kp in keep:  # (ddth_y, ddth_z) = k0 - K (dv, dw), as in the C
+    for tk, k, kp in keep:  # (ddth_y, ddth_z) = k0 - (e_i/g_ii) . (dv + dw x rho), as in the C
+        dv, dw = to_base(tk, list(acc_h[0:3]), k), to_base(tk, list(acc_h[3:6]), k)
+        rw = _cross(dw, kp[0:3])
+        b = [dv[i] + rw[i] for i in range(3)]
         for i in range(2):
-            acc = kp[12 + i]
-            for k in range(6):
-                acc = acc - kp[6 * i + k] * acc_h[k]
-            acc_p.append(acc)
-    n2 = 2 * pl["n_modes"]
+            e = kp[3 + 3 * i:6 + 3 * i]
+            acc_p.append(kp[9 + i] - (e[0] * b[0] + e[1] * b[1] + e[2] * b[2]))
     udot = list(acc_h) + acc_p
     return kin + list(acc_h) + [x[13 + n2 + k] for k in range(n2)] + acc_p, udot
 

@@ -53,7 +53,8 @@ RIGID_TOT_IN = (*HUB_ACC, "M", "sx", "sy", "sz", "Pxx", "Pyy", "Pzz", "Pxy", "Px
                 "sddx", "sddy", "sddz", *(f"N{i}{j}" for i in range(3) for j in range(3)),
                 "Tx", "Ty", "Tz")
 # rigid_tot outputs: hub block lower triangle (21), hub forcing (6) of all rigid bodies
-# pend_red (same inputs as pend): the pendulum with its own accelerations eliminated, for xdot:
+# pend_red (same inputs as pend; the proof of mode_red, not emitted): the pendulum with its own
+# accelerations eliminated:
 # hub block lower triangle (21), hub right-hand side (6), back substitution K (12, 2x6 row-major)
 # and k0 (2) such that (ddth_y, ddth_z) = k0 - K (dv, dw), and det G and G_22 of the Gram matrix
 # G of e1, e2 (the joint-singularity check)
@@ -412,11 +413,10 @@ def _out_tank() -> Kernel:
 def body_kernels() -> dict[str, Kernel]:
     """All kernels by name (derived once per process; about 0.2 s)."""
     pend, pend_out = _pendulum()
-    pend_red = _pendulum_reduced()
     _rigid_kernel, rigid_out = _rigid()  # its terms are what rigid_sum/rigid_tot reproduce
     rigid_sum, rigid_tot = _rigid_sum()
     return {"hub": _hub(), "pend_kin": _pendulum_kinematics(), "pend": pend,
-            "pend_red": pend_red, "mode_red": _mode_reduced(), "pend_out": pend_out,
+            "mode_red": _mode_reduced(), "pend_out": pend_out,
             "rigid_sum": rigid_sum, "rigid_sum_aligned": _rigid_sum_aligned(),
             "rigid_tot": rigid_tot,
             "rigid_out": rigid_out, "out_hub": _out_hub(), "out_tank": _out_tank()}

@@ -110,7 +110,6 @@ KERNEL_OUTPUTS: dict[str, tuple[tuple[str, int, str], ...]] = {
     "rigid_sum": (("mom", 34, "+="),),
     "rigid_sum_aligned": (("mom", 34, "+="),),
     "rigid_tot": (("tri", 21, "+="), ("rhs", 6, "+=")),
-    "pend_red": (("tri", 21, "+="), ("rhs", 6, "+="), ("keep", 14, "="), ("chk", 2, "=")),
     "rigid_out": (("sums", 11, "+="),),
     "pend_out": (("sums", 11, "+="),),
 }
@@ -126,7 +125,6 @@ KERNEL_INPUTS: dict[str, tuple[tuple[str, int], ...]] = {
     # angles, rates, the mode's parameter block, its torques, the head in the chart's axes
     "mode_red": (("in_cs", 4), ("in_dth", 2), ("in_p", 7), ("in_tau", 2), ("in_hb", 9)),
 }
-C_UNUSED = ("pend_red",)  # the CasADi backend's form of mode_red (generator/assemble.py)
 # chart 1's base axes in tank components: (a, b, c)_B -> (a, -c, b)_T (docs/conventions.md)
 R_CHART1 = ((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0))
 
@@ -232,8 +230,6 @@ def build_structured_context(pl: dict, spec: VehicleSpec, kernels: dict[str, Com
     """Context of the structured path: the per-body kernels and the vehicle's tables."""
     ks = []
     for key, kern in kernels.items():
-        if key in C_UNUSED:
-            continue
         segments = KERNEL_OUTPUTS.get(key, (("out", len(kern.results), "="),))
         if sum(n for _a, n, _op in segments) != len(kern.results):
             raise AssertionError(f"kernel {key}: output segments do not match its results")

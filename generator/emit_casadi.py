@@ -214,7 +214,7 @@ def build_structured(pl: dict, name: str,
     x, u, p = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", npar)
     xs, us, ps = ([v[i] for i in range(v.numel())] for v in (x, u, p))
     zero = ca.SX(0)
-    xd, udot = assemble.xdot(pl, xs, us, ps, call, ca.sqrt, zero)
+    xd, udot = assemble.xdot(pl, xs, us, ps, call, ca.sqrt, zero, trig=(ca.cos, ca.sin))
     y = assemble.outputs(pl, xs, us, ps, udot, call, zero)
     b = assemble.blocks(pl, xs, [zero] * nu, ps, call, zero)  # M does not depend on u
     M = _dense(b.A, b.B, b.D, n_m)
@@ -224,7 +224,8 @@ def build_structured(pl: dict, name: str,
     # the same with a per-mode chart selector (0/1, docs/conventions.md "Pendulum charts")
     chart = ca.SX.sym("chart", n_m)
     cs = [chart[j] for j in range(n_m)]
-    xdc, udc = assemble.xdot(pl, xs, us, ps, call, ca.sqrt, zero, cs, ca.if_else)
+    xdc, udc = assemble.xdot(pl, xs, us, ps, call, ca.sqrt, zero, cs, ca.if_else,
+                             trig=(ca.cos, ca.sin))
     yc = assemble.outputs(pl, xs, us, ps, udc, call, zero, cs, ca.if_else,
                           (ca.sin, ca.cos, ca.atan2, ca.sqrt))
     out.update(_chart_functions(name, x, u, p, chart, ca.vertcat(*xdc), ca.vertcat(*yc)))
