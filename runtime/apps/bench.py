@@ -5,7 +5,7 @@ measured in the same run, as a ratio ours / baseline. Issue 7 targets in bracket
   + emit C + compile [<= 3 s] (the vehicle-independent kernels from their cache, and once more
   derived afresh); baseline: the same with the reference derivation (one plain KanesMethod for
   the whole vehicle, generator/kane.py) and its C;
-- xdot: one C evaluation of the state derivative, mass-matrix solve included [<= 2 us];
+- xdot: one C evaluation of the state derivative, mass-matrix solve included [<= 1.5 us];
   baseline: CasADi-generated C of the reference M and f with CasADi's dense LDL solve
   (the reference derivation's own C, with the block solve, is shown too);
 - integration: 600 s at 100 Hz of fixed-step RK4 in C (the generated rk4_step in a C loop,
@@ -404,11 +404,11 @@ def main() -> int:
         lat_ldl = time_casadi_ldl(m_ref, chain=True)
         out["xdot_us"] = {"ours": us, "baseline_casadi_ldl": us_ldl,
                           "reference_derivation_c": us_ref, "ratio": _ratio(us, us_ldl),
-                          "target_us": 2.0, "ours_chained": lat,
+                          "target_us": 1.5, "ours_chained": lat,
                           "baseline_casadi_ldl_chained": lat_ldl,
                           "ratio_chained": _ratio(lat, lat_ldl)}
         print(f"  ours {us:.3f} us; baseline CasADi C + dense LDL {us_ldl:.3f} us; ratio "
-              f"{_ratio(us, us_ldl):.3f}  [target <= 2 us]\n"
+              f"{_ratio(us, us_ldl):.3f}  [target <= 1.5 us]\n"
               f"  (reference derivation's C with the block solve: {us_ref:.3f} us)\n"
               f"  chained calls (each input from the previous output, as in an integrator): "
               f"ours {lat:.3f} us, baseline {lat_ldl:.3f} us, ratio {_ratio(lat, lat_ldl):.3f}",
