@@ -233,8 +233,29 @@ def plant_context(spec: VehicleSpec) -> dict:
         "g_names": vec["g"],
         "default_settings": [_c_double(v) for v in default_settings(spec)],
         "n_model_y": len(lay.outputs),
+        "pchk": param_checks(lay.params),
     }
     return ctx
+
+
+def param_checks(params) -> dict[str, list]:
+    """Physical checks of a nominal parameter vector (set_params), as p indices: masses of
+    rigid bodies and pendulum lengths positive; liquid and pendulum masses not negative; a
+    body's inertia tensor positive definite with principal moments satisfying the triangle
+    inequality (I_xx, I_yy, I_zz, I_xy, I_xz, I_yz); a liquid's diagonal inertia likewise
+    (zero allowed: an empty tank)."""
+    p_index = {n: i for i, n in enumerate(params)}
+    bodies = [n[2:-3] for n in params if n.startswith("I_") and n.endswith("_xx")]
+    pos = [p_index[f"m_{b}"] for b in bodies if f"m_{b}" in p_index]
+    pos += [i for n, i in p_index.items() if n.startswith("l_")]
+    nonneg = [i for n, i in p_index.items()
+              if n.startswith("m0_") or (n.startswith("m_") and n[2:] not in bodies)]
+    inertia6 = [[p_index[f"I_{b}_{c}"] for c in ("xx", "yy", "zz", "xy", "xz", "yz")]
+                for b in bodies]
+    liquids = [n[6:] for n in params if n.startswith("I0_xx_")]
+    inertia3 = [[p_index[f"I0_{c}_{t}"] for c in ("xx", "yy", "zz")] for t in liquids]
+    return {"pos": sorted(pos), "nonneg": sorted(nonneg), "inertia6": inertia6,
+            "inertia3": inertia3}
 
 
 LOAD_DEPENDENT = ("initial_masses", "default_settings")  # values a scenario or campaign sets

@@ -16,6 +16,8 @@
  *
  * Every function returns METHALOX_STAGE_PLANT_OK (0), a positive status or a negative error code;
  * after an error pl.bad_index names the offending vector entry (or -1). Never a silent NaN.
+ * A call that fails leaves the instance as it was, byte for byte, but for bad_index and limit
+ * (the failing calls keep a copy of the instance on the stack: sizeof(methalox_stage_plant)).
  */
 #ifndef METHALOX_STAGE_PLANT_H
 #define METHALOX_STAGE_PLANT_H
@@ -46,6 +48,25 @@ extern "C" {
 #define METHALOX_STAGE_PLANT_ERR_DRY (-6)          /* derivatives at a negative liquid mass */
 #define METHALOX_STAGE_PLANT_ERR_STEP (-7)         /* step length not positive and finite */
 #define METHALOX_STAGE_PLANT_ERR_HOOK (-8)         /* the external hook failed or gave NaN/inf */
+#define METHALOX_STAGE_PLANT_ERR_NONFINITE (-9)    /* a result not finite: step's new state (z entry;
+                                                * -1: its accelerations), outputs (y entry),
+                                                * derivatives (dz entry), indicators (g) */
+#define METHALOX_STAGE_PLANT_ERR_PARAM (-10)       /* set_params: a parameter not physical (p entry) */
+#define METHALOX_STAGE_PLANT_ERR_STIFF (-11)       /* step: the hinge laws would need more than
+                                                * METHALOX_STAGE_PLANT_MAX_SUBSTEPS sub-steps per
+                                                * `step` (s entry c_theta_<mode>; pl->limit:
+                                                * the largest c_theta it takes there) */
+
+/* Stability of the hinge laws: a step sub-divides itself into n equal RK4 sub-steps (laws
+ * held) where h rho > SUBSTEP_RHO_H, rho the largest |eigenvalue| of a mode's hinge law
+ * alone, J th'' + C th' + K th = 0 with J = m l^2 (RK4 is stable to h rho = 2.78); the
+ * nominal laws never need it (suppression: h rho = 0.5 at h = step). At most MAX_SUBSTEPS per
+ * `step` setting of step length; set_settings refuses a c_theta_<mode> beyond that at the
+ * current fill (ERR_SETTING, pl->limit the largest it takes). */
+#define METHALOX_STAGE_PLANT_SUBSTEP_RHO_H 1.0
+#define METHALOX_STAGE_PLANT_MAX_SUBSTEPS 256
+/* steps shorter than this times max(1, |t|) are refused (ERR_STEP) */
+#define METHALOX_STAGE_PLANT_STEP_FLOOR 1e-12
 
 /* State z */
 #define METHALOX_STAGE_PLANT_Z_r_SN_N_x 0
@@ -284,6 +305,7 @@ typedef struct methalox_stage_plant {
     double x[METHALOX_STAGE_NX];                    /* model state */
     double m[METHALOX_STAGE_PLANT_NT1];             /* liquid mass per tank, kg */
     int bad_index;                              /* entry of the last error, or -1 */
+    double limit;                               /* the bound a refused value broke, or NaN */
     methalox_stage_plant_hook hook;                 /* NULL: none */
     void *hook_user;
     /* inputs, decoded */
@@ -306,6 +328,8 @@ typedef struct methalox_stage_plant {
     double gamma[METHALOX_STAGE_PLANT_NM1], c_theta[METHALOX_STAGE_PLANT_NM1];
     double k_sup[METHALOX_STAGE_PLANT_NM1], c_sup[METHALOX_STAGE_PLANT_NM1];
     double tau_hold[2 * METHALOX_STAGE_PLANT_NM1];
+    double rho_max;                             /* largest hinge-law |eigenvalue|, 1/s */
+    int rho_mode;                               /* its mode */
     double gh_a[METHALOX_STAGE_PLANT_NT1], gh_m[METHALOX_STAGE_PLANT_NT1], gh_g[METHALOX_STAGE_PLANT_NT1];
     int gh_valid[METHALOX_STAGE_PLANT_NT1];
     double mon_max_psi[METHALOX_STAGE_PLANT_NM1];
@@ -350,7 +374,12 @@ int methalox_stage_plant_set_inputs(methalox_stage_plant *pl, const double *u);
  * of the draining tanks overwrite their entries. */
 int methalox_stage_plant_set_params(methalox_stage_plant *pl, const double *p);
 /* State (e.g. from an external solver); the quaternion is taken as given. The pendulum
- * angles are those of the instance's charts (pl->chart; 0 after init), which this keeps. */
+ * angles are those of the instance's charts (pl->chart; 0 after init), which this keeps but
+ * for a mode with |theta_z| > 80 deg (near the chart's singularity): that one is re-based by
+ * the switch rule (get_state shows it). Everything else init resets is kept: the discrete
+ * state (suppression, flame-out, charts, monitor) and the hinge-law coefficients and hold
+ * torques of the last update or step start, which derivatives uses until the next update
+ * (an external solver's stages) and the next step's laws replace. */
 int methalox_stage_plant_set_state(methalox_stage_plant *pl, double t, const double *z);
 void methalox_stage_plant_get_state(const methalox_stage_plant *pl, double *z);
 /* The liquid mass flow of every tank (METHALOX_STAGE_PLANT_N_TANKS values, kg/s, negative while
@@ -368,10 +397,11 @@ void methalox_stage_plant_charts(const methalox_stage_plant *pl, int *chart, lon
 void methalox_stage_plant_set_hook(methalox_stage_plant *pl, methalox_stage_plant_hook hook, void *user);
 
 /* One step of length dt (classical RK4, the runtime's algorithm): discrete updates at its
- * start (methalox_stage_plant_update), then the state and the liquid masses integrated together.
- * A tank that runs dry ends the step early (returns TANK_EMPTIED; pl->t tells where). */
+ * start (methalox_stage_plant_update), then the state and the liquid masses integrated together
+ * (in sub-steps where the hinge laws demand, above). A tank that runs dry ends the step early
+ * (returns TANK_EMPTIED; pl->t tells where). */
 int methalox_stage_plant_step(methalox_stage_plant *pl, double dt);
-/* Steps until pl->t has advanced by exactly dt (more than one where a tank runs dry). */
+/* Steps of at most the `step` setting until pl->t has advanced by exactly dt. */
 int methalox_stage_plant_advance(methalox_stage_plant *pl, double dt);
 
 /* For an external solver: the discrete updates at (pl->t, the current state) -- flame-out,

@@ -689,6 +689,24 @@ static const double TAYLOR_REFRESH = 0.001;
 static const double GAMMA_REFRESH_A = 0.01;
 static const double GAMMA_REFRESH_M = 0.001;
 static const double OMEGA_H = 0.5;
+static const double SUBSTEP_RHO_H = ONE_TANK_PLANT_SUBSTEP_RHO_H;
+static const double MAX_SUBSTEPS = ONE_TANK_PLANT_MAX_SUBSTEPS;
+static const double STEP_FLOOR = ONE_TANK_PLANT_STEP_FLOOR;
+static const double REBASE_THETA_Z = 1.3962634015954636;  /* 80 deg: set_state re-bases */
+
+/* physical checks of a nominal parameter vector (generator/plant.py, param_checks) */
+static const int P_POS[2] = {0, 24};
+static const int P_NONNEG[2] = {16, 23};
+static const int P_I6[1][6] = {
+    {4, 5, 6, 7, 8, 9},
+};
+static const int P_I3[1][3] = {
+    {18, 19, 20},
+};
+#define N_P_POS 2
+#define N_P_NONNEG 2
+#define N_P_I6 1
+#define N_P_I3 1
 
 /* --- names --------------------------------------------------------------------------------- */
 const char *const one_tank_plant_state_names[NZ] = {
@@ -1149,10 +1167,16 @@ static int rhs(plant *pl, double t, const double *x, const double *masses, const
 
 /* the evaluation at the current (t, x, m) with the flows of the current masses: p, u and
  * y (full = 0: only f_S, domega_S and a_axial, what the laws read) */
+static int bad(plant *pl, int index, int code)
+{
+    pl->bad_index = index;
+    return code;
+}
+
 static int evaluate(plant *pl, int full)
 {
     double mdot[NT1] = {0.0};
-    int rc;
+    int rc, i;
     if (!attitude_ok(pl->x)) return ONE_TANK_PLANT_ERR_ATTITUDE;
     mass_flow(pl, pl->m, mdot);
     taylor_check(pl, pl->m);
@@ -1163,6 +1187,16 @@ static int evaluate(plant *pl, int full)
     rc = full ? one_tank_outputs_chart(pl->x, pl->u, pl->p, pl->chart, pl->y)
               : one_tank_accelerations_chart(pl->x, pl->u, pl->p, pl->chart, pl->y);
     if (rc != 0) return ONE_TANK_PLANT_ERR_SINGULAR;
+    if (full) {
+        for (i = 0; i < NY; ++i)
+            if (!isfinite(pl->y[i])) return bad(pl, i, ONE_TANK_PLANT_ERR_NONFINITE);
+    } else { /* what the laws read */
+        for (i = 0; i < 3; ++i)
+            if (!isfinite(pl->y[I_F[i]]) || !isfinite(pl->y[I_DW[i]]))
+                return bad(pl, -1, ONE_TANK_PLANT_ERR_NONFINITE);
+        for (i = 0; i < NLT; ++i)
+            if (!isfinite(pl->y[LTANK[i].accel_y])) return bad(pl, -1, ONE_TANK_PLANT_ERR_NONFINITE);
+    }
     pl->stale = 0;
     pl->y_full = full;
     return 0;
@@ -1326,10 +1360,13 @@ static void laws_update(plant *pl, double h)
     suppression(pl, a_lt);
     switch_charts(pl);
     monitor(pl, a_lt, h);
+    pl->rho_max = 0.0;
+    pl->rho_mode = 0;
     for (j = 0; j < NM; ++j) {
         const double mass = p_now[MODE[j].i_m], length = p_now[MODE[j].i_l];
         const double J = mass * length * length;
         const double a = a_lt[MODE[j].ltank];
+        double cj, kj, rho;
         pl->tau_hold[2 * j] = pl->tau_hold[2 * j + 1] = 0.0;
         if (pl->suppressed[MODE[j].ltank]) {
             pl->c_theta[j] = 0.0;
@@ -1342,6 +1379,14 @@ static void laws_update(plant *pl, double h)
                                             * sqrt(a / length)
                                       : 0.0)
                              + pl->c_fixed[j];
+        }
+        /* the hinge law alone, J th'' + C th' + K th = 0: its largest |eigenvalue| */
+        cj = (pl->c_theta[j] + pl->c_sup[j]) / J;
+        kj = pl->k_sup[j] / J;
+        rho = cj * cj >= 4.0 * kj ? 0.5 * (cj + sqrt(cj * cj - 4.0 * kj)) : sqrt(kj);
+        if (!(rho <= pl->rho_max)) { /* NaN (J = 0) counts as the largest */
+            pl->rho_max = isnan(rho) ? INFINITY : rho;
+            pl->rho_mode = j;
         }
     }
 }
@@ -1359,16 +1404,50 @@ void one_tank_plant_default_state(double *z)
     for (k = 0; k < NT; ++k) z[NX + k] = TANK[k].m_init;
 }
 
-static int bad(plant *pl, int index, int code)
+/* A failed call puts the instance back as it was (saved at the call's start), but for the
+ * cause: bad_index and limit. */
+static int undo(plant *pl, const plant *saved, int rc)
 {
-    pl->bad_index = index;
-    return code;
+    const int bad_index = pl->bad_index;
+    const double limit = pl->limit;
+    memcpy(pl, saved, sizeof *pl);
+    pl->bad_index = bad_index;
+    pl->limit = limit;
+    return rc;
+}
+
+static void clear_error(plant *pl)
+{
+    pl->bad_index = -1;
+    pl->limit = NAN;
+}
+
+/* the largest c_theta of mode j the sub-steps honour at step h with the parameters p */
+static double c_theta_limit(const double *p, int j, double h)
+{
+    const double J = p[MODE[j].i_m] * p[MODE[j].i_l] * p[MODE[j].i_l];
+    return MAX_SUBSTEPS * SUBSTEP_RHO_H * J / h;
+}
+
+/* c_theta settings beyond what the sub-steps honour at the current fill (known once the
+ * instance has been evaluated: J > 0) */
+static int check_stiff(plant *pl, const double *s)
+{
+    int j;
+    for (j = 0; j < NM; ++j) {
+        const double lim = c_theta_limit(pl->p, j, s[S_H]);
+        if (lim > 0.0 && s[S_CFIX + j] > lim) {
+            pl->limit = lim;
+            return bad(pl, S_CFIX + j, ONE_TANK_PLANT_ERR_SETTING);
+        }
+    }
+    return 0;
 }
 
 int one_tank_plant_set_settings(plant *pl, const double *s)
 {
-    int i, j, lt, any_auto = 0;
-    pl->bad_index = -1;
+    int i, j, lt, any_auto = 0, rc;
+    clear_error(pl);
     if (!(s[S_H] > 0.0) || !isfinite(s[S_H])) return bad(pl, S_H, ONE_TANK_PLANT_ERR_SETTING);
     for (j = 0; j < NM; ++j) {
         const double r = s[S_RATIO + j], c = s[S_CFIX + j];
@@ -1397,6 +1476,7 @@ int one_tank_plant_set_settings(plant *pl, const double *s)
         return bad(pl, S_BOUND, ONE_TANK_PLANT_ERR_SETTING);
     if (!(s[S_LOW] >= 0.0 && isfinite(s[S_LOW]))) return bad(pl, S_LOW, ONE_TANK_PLANT_ERR_SETTING);
     if (s[S_LAW] != 0.0 && s[S_LAW] != 1.0) return bad(pl, S_LAW, ONE_TANK_PLANT_ERR_SETTING);
+    if ((rc = check_stiff(pl, s)) != 0) return rc;
     /* valid: take them */
     memcpy(pl->s, s, sizeof(double) * NS);
     pl->h_sup = s[S_H];
@@ -1425,7 +1505,7 @@ int one_tank_plant_set_settings(plant *pl, const double *s)
 int one_tank_plant_set_inputs(plant *pl, const double *u)
 {
     int i, pr, n_level = 0;
-    pl->bad_index = -1;
+    clear_error(pl);
     for (i = 0; i < NUP; ++i)
         if (!isfinite(u[i])) return bad(pl, i, ONE_TANK_PLANT_ERR_INPUT);
     for (i = 0; i < NUP; ++i)
@@ -1451,12 +1531,55 @@ int one_tank_plant_set_inputs(plant *pl, const double *u)
     return 0;
 }
 
+/* principal minors of a symmetric 3x3 (row major): all positive (definite, strict) or not
+ * below -tol (semi-definite) */
+static int sym3_ok(const double *a, int strict, double tol)
+{
+    const double m1[3] = {a[0], a[4], a[8]};
+    const double m2[3] = {a[0] * a[4] - a[1] * a[1], a[0] * a[8] - a[2] * a[2],
+                          a[4] * a[8] - a[5] * a[5]};
+    const double d = a[0] * m2[2] - a[1] * (a[1] * a[8] - a[5] * a[2])
+                     + a[2] * (a[1] * a[5] - a[4] * a[2]);
+    int i;
+    if (strict) return m1[0] > 0.0 && m2[0] > 0.0 && d > 0.0;
+    for (i = 0; i < 3; ++i)
+        if (m1[i] < -tol || m2[i] < -tol * tol) return 0;
+    return d >= -tol * tol * tol;
+}
+
+/* an inertia tensor (matrix elements) that a body has: definite (strict) or semi-definite,
+ * and tr/2 - I semi-definite (the principal moments satisfy the triangle inequality) */
+static int inertia_ok(const double *I, int strict)
+{
+    const double tr = I[0] + I[4] + I[8], tol = 1e-9 * fabs(tr);
+    double S[9];
+    int i;
+    for (i = 0; i < 9; ++i) S[i] = -I[i];
+    for (i = 0; i < 3; ++i) S[4 * i] += 0.5 * tr;
+    return sym3_ok(I, strict, tol) && sym3_ok(S, 0, tol);
+}
+
 int one_tank_plant_set_params(plant *pl, const double *p)
 {
     int i;
-    pl->bad_index = -1;
+    clear_error(pl);
     for (i = 0; i < NP; ++i)
         if (!isfinite(p[i])) return bad(pl, i, ONE_TANK_PLANT_ERR_INPUT);
+    for (i = 0; i < N_P_POS; ++i)
+        if (!(p[P_POS[i]] > 0.0)) return bad(pl, P_POS[i], ONE_TANK_PLANT_ERR_PARAM);
+    for (i = 0; i < N_P_NONNEG; ++i)
+        if (!(p[P_NONNEG[i]] >= 0.0)) return bad(pl, P_NONNEG[i], ONE_TANK_PLANT_ERR_PARAM);
+    for (i = 0; i < N_P_I6; ++i) {
+        const int *g = P_I6[i];
+        const double I[9] = {p[g[0]], p[g[3]], p[g[4]], p[g[3]], p[g[1]], p[g[5]],
+                             p[g[4]], p[g[5]], p[g[2]]};
+        if (!inertia_ok(I, 1)) return bad(pl, g[0], ONE_TANK_PLANT_ERR_PARAM);
+    }
+    for (i = 0; i < N_P_I3; ++i) {
+        const int *g = P_I3[i];
+        const double I[9] = {p[g[0]], 0.0, 0.0, 0.0, p[g[1]], 0.0, 0.0, 0.0, p[g[2]]};
+        if (!inertia_ok(I, 0)) return bad(pl, g[0], ONE_TANK_PLANT_ERR_PARAM);
+    }
     memcpy(pl->p_nominal, p, sizeof(double) * NP);
     memcpy(pl->p, p, sizeof(double) * NP);
     memcpy(pl->wp, p, sizeof(double) * NP);
@@ -1477,15 +1600,38 @@ static int check_state(plant *pl, const double *z)
     return 0;
 }
 
+/* modes within reach of their chart's singularity (|theta_z| > 80 deg) re-based by the
+ * switch rule (the others keep their chart) */
+static void rebase_near_singular(plant *pl)
+{
+    double x[NX];
+    int chart[NM1], j, c;
+    memcpy(x, pl->x, sizeof x);
+    memcpy(chart, pl->chart, sizeof chart);
+    if (one_tank_chart_switch(x, chart) == 0) return;
+    for (j = 0; j < NM; ++j) {
+        if (chart[j] == pl->chart[j] || !(fabs(pl->x[MODE[j].theta[1]]) > REBASE_THETA_Z))
+            continue;
+        for (c = 0; c < 2; ++c) {
+            pl->x[MODE[j].theta[c]] = x[MODE[j].theta[c]];
+            pl->x[MODE[j].rate[c]] = x[MODE[j].rate[c]];
+        }
+        pl->chart[j] = chart[j];
+        ++pl->mon_switches[j];
+        pl->mon_t_switch[j] = pl->t;
+    }
+}
+
 int one_tank_plant_set_state(plant *pl, double t, const double *z)
 {
     int rc;
-    pl->bad_index = -1;
+    clear_error(pl);
     if (!isfinite(t)) return bad(pl, -1, ONE_TANK_PLANT_ERR_STATE);
     if ((rc = check_state(pl, z)) != 0) return rc;
     pl->t = t;
     memcpy(pl->x, z, sizeof(double) * NX);
     memcpy(pl->m, z + NX, sizeof(double) * NT);
+    rebase_near_singular(pl);
     pl->stale = 1;
     return 0;
 }
@@ -1518,12 +1664,12 @@ void one_tank_plant_set_hook(plant *pl, one_tank_plant_hook hook, void *user)
     pl->stale = 1;
 }
 
-int one_tank_plant_init(plant *pl, double t0, const double *z0, const double *s)
+static int init_body(plant *pl, double t0, const double *z0, const double *s)
 {
     double z[NZ], nq;
     int i, rc;
     memset(pl, 0, sizeof *pl);
-    pl->bad_index = -1;
+    clear_error(pl);
     for (i = 0; i < NT; ++i) /* the baked tables are whole (templates/c/tables.h) */
         if (TANK[i].ti != NULL && sl_table_td_len(TANK[i].ti) != TANK[i].n_td)
             return bad(pl, NX + i, ONE_TANK_PLANT_ERR_STATE);
@@ -1540,21 +1686,49 @@ int one_tank_plant_init(plant *pl, double t0, const double *z0, const double *s)
     pl->t = t0;
     memcpy(pl->x, z, sizeof(double) * NX);
     memcpy(pl->m, z + NX, sizeof(double) * NT);
-    one_tank_plant_set_params(pl, one_tank_nominal_params);
+    if ((rc = one_tank_plant_set_params(pl, one_tank_nominal_params)) != 0) return rc;
     thrust(pl);
-    return evaluate(pl, 0);
+    if ((rc = evaluate(pl, 0)) != 0) return rc;
+    return check_stiff(pl, pl->s);
 }
 
-int one_tank_plant_update(plant *pl)
+int one_tank_plant_init(plant *pl, double t0, const double *z0, const double *s)
+{
+    plant saved;
+    int rc;
+    memcpy(&saved, pl, sizeof saved);
+    rc = init_body(pl, t0, z0, s);
+    return rc < 0 ? undo(pl, &saved, rc) : rc;
+}
+
+static int update_body(plant *pl)
 {
     int rc;
-    pl->bad_index = -1;
     if (pl->stale && (rc = evaluate(pl, 0)) != 0) return rc; /* what the laws see */
     if (check_flameout(pl)) thrust(pl);
     laws_update(pl, pl->h_sup);
     mass_flow(pl, pl->m, pl->mdot);
     taylor_check(pl, pl->m);
     return 0;
+}
+
+int one_tank_plant_update(plant *pl)
+{
+    plant saved;
+    int rc;
+    clear_error(pl);
+    memcpy(&saved, pl, sizeof saved);
+    rc = update_body(pl);
+    return rc < 0 ? undo(pl, &saved, rc) : rc;
+}
+
+/* a stage's failure named: a non-finite stage state is the cause, not what it led to */
+static int stage_failed(plant *pl, const double *xs, int rc)
+{
+    int i;
+    for (i = 0; i < NX; ++i)
+        if (!isfinite(xs[i])) return bad(pl, i, ONE_TANK_PLANT_ERR_NONFINITE);
+    return rc;
 }
 
 /* rk4 with p0: the parameters at the step start, if known (else evaluated) */
@@ -1579,7 +1753,8 @@ static int rk4(plant *pl, double h, const double *p0)
         }
         /* stage 3 has the masses of stage 2 */
         pp = st == 0 ? p0 : (st == 2 ? pl->wp : NULL);
-        if ((rc = rhs(pl, pl->t + c[st] * h, xs, ms, pp, k[st])) != 0) return rc;
+        if ((rc = rhs(pl, pl->t + c[st] * h, xs, ms, pp, k[st])) != 0)
+            return stage_failed(pl, xs, rc);
     }
     for (i = 0; i < NX; ++i)
         pl->x[i] = pl->x[i] + h / 6 * (((k1[i] + 2 * k2[i]) + 2 * k3[i]) + k4[i]);
@@ -1589,12 +1764,29 @@ static int rk4(plant *pl, double h, const double *p0)
     return 0;
 }
 
-int one_tank_plant_step(plant *pl, double dt)
+/* the state after (sub-)steps: finite (else the cause, not what it leads to), the
+ * quaternion not degenerate, then renormalised */
+static int finish_state(plant *pl)
 {
-    double hk, mmax, nq;
-    int i, rc, flags = 0;
-    pl->bad_index = -1;
-    if (!(dt > 0.0) || !isfinite(dt)) return bad(pl, -1, ONE_TANK_PLANT_ERR_STEP);
+    double nq;
+    int i;
+    for (i = 0; i < NX; ++i)
+        if (!isfinite(pl->x[i])) return bad(pl, i, ONE_TANK_PLANT_ERR_NONFINITE);
+    for (i = 0; i < NT; ++i)
+        if (!isfinite(pl->m[i])) return bad(pl, NX + i, ONE_TANK_PLANT_ERR_NONFINITE);
+    nq = sqrt(pl->x[3] * pl->x[3] + pl->x[4] * pl->x[4] + pl->x[5] * pl->x[5]
+              + pl->x[6] * pl->x[6]);
+    if (!(nq > 1e-6)) return bad(pl, 3, ONE_TANK_PLANT_ERR_ATTITUDE);
+    for (i = 3; i < 7; ++i) pl->x[i] /= nq;
+    return 0;
+}
+
+static int step_body(plant *pl, double dt)
+{
+    double hk, mmax, t0;
+    int i, rc, n = 1, flags = 0;
+    if (!(dt > 0.0) || !isfinite(dt) || !(dt >= STEP_FLOOR * fmax(1.0, fabs(pl->t))))
+        return bad(pl, -1, ONE_TANK_PLANT_ERR_STEP);
     if (pl->stale && (rc = evaluate(pl, 0)) != 0) return rc; /* what the laws see */
     if (check_flameout(pl)) thrust(pl);
     laws_update(pl, pl->h_sup);
@@ -1605,53 +1797,74 @@ int one_tank_plant_step(plant *pl, double dt)
         if (pl->mdot[i] < 0.0) hk = fmin(hk, pl->m[i] / -pl->mdot[i]);
     hk = fmax(hk, 1e-12);
     if (hk < dt) flags |= ONE_TANK_PLANT_TANK_EMPTIED;
-    if ((rc = rk4(pl, hk, p_reusable(pl, 1) ? pl->p : NULL)) != 0) {
-        pl->stale = 1;
-        return rc;
+    if (!(hk * pl->rho_max <= SUBSTEP_RHO_H)) { /* stiff hinge laws: sub-steps */
+        const int j = pl->rho_mode;
+        const double need = ceil(hk * pl->rho_max / SUBSTEP_RHO_H);
+        const double cap = MAX_SUBSTEPS * fmax(1.0, ceil(hk / pl->h_sup * (1.0 - 1e-12)));
+        if (!(need <= cap)) {
+            /* overdamped, rho ~ C/J: the C that needs no more than cap sub-steps */
+            pl->limit = (pl->c_theta[j] + pl->c_sup[j]) * cap * SUBSTEP_RHO_H
+                        / (hk * pl->rho_max);
+            return bad(pl, pl->c_fixed[j] > 0.0 ? S_CFIX + j : S_RATIO + j,
+                       ONE_TANK_PLANT_ERR_STIFF);
+        }
+        n = (int)need;
     }
-    pl->t += hk;
+    t0 = pl->t;
+    if (n == 1) {
+        if ((rc = rk4(pl, hk, p_reusable(pl, 1) ? pl->p : NULL)) != 0) return rc;
+        pl->t += hk;
+    } else {
+        const double hs = hk / n;
+        int k;
+        for (k = 0; k < n; ++k) {
+            if ((rc = rk4(pl, hs, k == 0 && p_reusable(pl, 1) ? pl->p : NULL)) != 0) return rc;
+            pl->t = k == n - 1 ? t0 + hk : t0 + (k + 1) * hs;
+            if (k < n - 1 && (rc = finish_state(pl)) != 0) return rc;
+        }
+    }
     mmax = 1.0;
     for (i = 0; i < NT; ++i) mmax = fmax(mmax, pl->m[i]);
     for (i = 0; i < NT; ++i) {
         if (fabs(pl->m[i]) < 1e-9 * mmax) pl->m[i] = 0.0;
         if (pl->m[i] < 0.0) pl->m[i] = 0.0;
     }
-    nq = sqrt(pl->x[3] * pl->x[3] + pl->x[4] * pl->x[4] + pl->x[5] * pl->x[5]
-              + pl->x[6] * pl->x[6]);
-    if (!(nq > 1e-6)) {
-        pl->stale = 1;
-        return bad(pl, 3, ONE_TANK_PLANT_ERR_ATTITUDE);
-    }
-    for (i = 3; i < 7; ++i) pl->x[i] /= nq;
-    for (i = 0; i < NX; ++i)
-        if (!isfinite(pl->x[i])) {
-            pl->stale = 1;
-            return bad(pl, i, ONE_TANK_PLANT_ERR_STATE);
-        }
-    if ((rc = evaluate(pl, 0)) != 0) {
-        pl->stale = 1;
-        return rc;
-    }
+    if ((rc = finish_state(pl)) != 0) return rc;
+    if ((rc = evaluate(pl, 0)) != 0) return rc;
     return flags;
+}
+
+int one_tank_plant_step(plant *pl, double dt)
+{
+    plant saved;
+    int rc;
+    clear_error(pl);
+    memcpy(&saved, pl, sizeof saved);
+    rc = step_body(pl, dt);
+    return rc < 0 ? undo(pl, &saved, rc) : rc;
 }
 
 int one_tank_plant_advance(plant *pl, double dt)
 {
     const double t_end = pl->t + dt;
-    int rc = 0;
-    if (!(dt > 0.0) || !isfinite(dt)) return bad(pl, -1, ONE_TANK_PLANT_ERR_STEP);
-    while (pl->t < t_end - 1e-12 * fmax(1.0, fabs(t_end))) {
-        if ((rc = one_tank_plant_step(pl, t_end - pl->t)) < 0) return rc;
-    }
+    plant saved;
+    int rc;
+    clear_error(pl);
+    if (!(dt > 0.0) || !isfinite(dt) || !(dt >= STEP_FLOOR * fmax(1.0, fabs(pl->t))))
+        return bad(pl, -1, ONE_TANK_PLANT_ERR_STEP);
+    memcpy(&saved, pl, sizeof saved);
+    while (t_end - pl->t >= STEP_FLOOR * fmax(1.0, fabs(pl->t)))
+        if ((rc = step_body(pl, fmin(pl->h_sup, t_end - pl->t))) < 0)
+            return undo(pl, &saved, rc);
     pl->t = t_end;
     return 0;
 }
 
-int one_tank_plant_derivatives(plant *pl, double t, const double *z, double *dz)
+static int derivatives_body(plant *pl, double t, const double *z, double *dz)
 {
     double m[NT1];
     int i, rc;
-    pl->bad_index = -1;
+    if (!isfinite(t)) return bad(pl, -1, ONE_TANK_PLANT_ERR_STATE);
     for (i = 0; i < NZ; ++i)
         if (!isfinite(z[i])) return bad(pl, i, ONE_TANK_PLANT_ERR_STATE);
     for (i = 0; i < NT; ++i) {
@@ -1661,13 +1874,24 @@ int one_tank_plant_derivatives(plant *pl, double t, const double *z, double *dz)
     if (!pl->taylor_valid) taylor_check(pl, pl->m);
     if ((rc = rhs(pl, t, z, m, NULL, dz)) != 0) return rc;
     for (i = 0; i < NT; ++i) dz[NX + i] = pl->mdot[i];
+    for (i = 0; i < NZ; ++i)
+        if (!isfinite(dz[i])) return bad(pl, i, ONE_TANK_PLANT_ERR_NONFINITE);
     return 0;
 }
 
-int one_tank_plant_outputs(plant *pl, double *y)
+int one_tank_plant_derivatives(plant *pl, double t, const double *z, double *dz)
+{
+    plant saved;
+    int rc;
+    clear_error(pl);
+    memcpy(&saved, pl, sizeof saved);
+    rc = derivatives_body(pl, t, z, dz);
+    return rc < 0 ? undo(pl, &saved, rc) : rc;
+}
+
+static int outputs_body(plant *pl, double *y)
 {
     int i, j, rc;
-    pl->bad_index = -1;
     if (pl->stale) {
         if ((rc = evaluate(pl, 1)) != 0) return rc;
     } else if (!pl->y_full) {
@@ -1704,13 +1928,24 @@ int one_tank_plant_outputs(plant *pl, double *y)
         y[Y_MON + 5 * NM + j] = pl->chart[j];
         y[Y_MON + 6 * NM + j] = (double)pl->mon_switches[j];
     }
+    for (i = 0; i < NYP; ++i)
+        if (!isfinite(y[i])) return bad(pl, i, ONE_TANK_PLANT_ERR_NONFINITE);
     return 0;
 }
 
-int one_tank_plant_event_indicators(plant *pl, double *g)
+int one_tank_plant_outputs(plant *pl, double *y)
+{
+    plant saved;
+    int rc;
+    clear_error(pl);
+    memcpy(&saved, pl, sizeof saved);
+    rc = outputs_body(pl, y);
+    return rc < 0 ? undo(pl, &saved, rc) : rc;
+}
+
+static int indicators_body(plant *pl, double *g)
 {
     int i, rc;
-    pl->bad_index = -1;
     if (pl->stale && (rc = evaluate(pl, 0)) != 0) return rc;
     for (i = 0; i < NT; ++i) g[i] = pl->m[i] - EMPTY;
     for (i = 0; i < NLT; ++i) {
@@ -1719,5 +1954,17 @@ int one_tank_plant_event_indicators(plant *pl, double *g)
                         ? a - (pl->suppressed[i] ? pl->auto_above : pl->auto_below)
                         : 1.0;
     }
+    for (i = 0; i < NT + NLT; ++i)
+        if (!isfinite(g[i])) return bad(pl, i, ONE_TANK_PLANT_ERR_NONFINITE);
     return 0;
+}
+
+int one_tank_plant_event_indicators(plant *pl, double *g)
+{
+    plant saved;
+    int rc;
+    clear_error(pl);
+    memcpy(&saved, pl, sizeof saved);
+    rc = indicators_body(pl, g);
+    return rc < 0 ? undo(pl, &saved, rc) : rc;
 }

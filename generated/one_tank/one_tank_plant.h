@@ -16,6 +16,8 @@
  *
  * Every function returns ONE_TANK_PLANT_OK (0), a positive status or a negative error code;
  * after an error pl.bad_index names the offending vector entry (or -1). Never a silent NaN.
+ * A call that fails leaves the instance as it was, byte for byte, but for bad_index and limit
+ * (the failing calls keep a copy of the instance on the stack: sizeof(one_tank_plant)).
  */
 #ifndef ONE_TANK_PLANT_H
 #define ONE_TANK_PLANT_H
@@ -46,6 +48,25 @@ extern "C" {
 #define ONE_TANK_PLANT_ERR_DRY (-6)          /* derivatives at a negative liquid mass */
 #define ONE_TANK_PLANT_ERR_STEP (-7)         /* step length not positive and finite */
 #define ONE_TANK_PLANT_ERR_HOOK (-8)         /* the external hook failed or gave NaN/inf */
+#define ONE_TANK_PLANT_ERR_NONFINITE (-9)    /* a result not finite: step's new state (z entry;
+                                                * -1: its accelerations), outputs (y entry),
+                                                * derivatives (dz entry), indicators (g) */
+#define ONE_TANK_PLANT_ERR_PARAM (-10)       /* set_params: a parameter not physical (p entry) */
+#define ONE_TANK_PLANT_ERR_STIFF (-11)       /* step: the hinge laws would need more than
+                                                * ONE_TANK_PLANT_MAX_SUBSTEPS sub-steps per
+                                                * `step` (s entry c_theta_<mode>; pl->limit:
+                                                * the largest c_theta it takes there) */
+
+/* Stability of the hinge laws: a step sub-divides itself into n equal RK4 sub-steps (laws
+ * held) where h rho > SUBSTEP_RHO_H, rho the largest |eigenvalue| of a mode's hinge law
+ * alone, J th'' + C th' + K th = 0 with J = m l^2 (RK4 is stable to h rho = 2.78); the
+ * nominal laws never need it (suppression: h rho = 0.5 at h = step). At most MAX_SUBSTEPS per
+ * `step` setting of step length; set_settings refuses a c_theta_<mode> beyond that at the
+ * current fill (ERR_SETTING, pl->limit the largest it takes). */
+#define ONE_TANK_PLANT_SUBSTEP_RHO_H 1.0
+#define ONE_TANK_PLANT_MAX_SUBSTEPS 256
+/* steps shorter than this times max(1, |t|) are refused (ERR_STEP) */
+#define ONE_TANK_PLANT_STEP_FLOOR 1e-12
 
 /* State z */
 #define ONE_TANK_PLANT_Z_r_SN_N_x 0
@@ -178,6 +199,7 @@ typedef struct one_tank_plant {
     double x[ONE_TANK_NX];                    /* model state */
     double m[ONE_TANK_PLANT_NT1];             /* liquid mass per tank, kg */
     int bad_index;                              /* entry of the last error, or -1 */
+    double limit;                               /* the bound a refused value broke, or NaN */
     one_tank_plant_hook hook;                 /* NULL: none */
     void *hook_user;
     /* inputs, decoded */
@@ -200,6 +222,8 @@ typedef struct one_tank_plant {
     double gamma[ONE_TANK_PLANT_NM1], c_theta[ONE_TANK_PLANT_NM1];
     double k_sup[ONE_TANK_PLANT_NM1], c_sup[ONE_TANK_PLANT_NM1];
     double tau_hold[2 * ONE_TANK_PLANT_NM1];
+    double rho_max;                             /* largest hinge-law |eigenvalue|, 1/s */
+    int rho_mode;                               /* its mode */
     double gh_a[ONE_TANK_PLANT_NT1], gh_m[ONE_TANK_PLANT_NT1], gh_g[ONE_TANK_PLANT_NT1];
     int gh_valid[ONE_TANK_PLANT_NT1];
     double mon_max_psi[ONE_TANK_PLANT_NM1];
@@ -244,7 +268,12 @@ int one_tank_plant_set_inputs(one_tank_plant *pl, const double *u);
  * of the draining tanks overwrite their entries. */
 int one_tank_plant_set_params(one_tank_plant *pl, const double *p);
 /* State (e.g. from an external solver); the quaternion is taken as given. The pendulum
- * angles are those of the instance's charts (pl->chart; 0 after init), which this keeps. */
+ * angles are those of the instance's charts (pl->chart; 0 after init), which this keeps but
+ * for a mode with |theta_z| > 80 deg (near the chart's singularity): that one is re-based by
+ * the switch rule (get_state shows it). Everything else init resets is kept: the discrete
+ * state (suppression, flame-out, charts, monitor) and the hinge-law coefficients and hold
+ * torques of the last update or step start, which derivatives uses until the next update
+ * (an external solver's stages) and the next step's laws replace. */
 int one_tank_plant_set_state(one_tank_plant *pl, double t, const double *z);
 void one_tank_plant_get_state(const one_tank_plant *pl, double *z);
 /* The liquid mass flow of every tank (ONE_TANK_PLANT_N_TANKS values, kg/s, negative while
@@ -262,10 +291,11 @@ void one_tank_plant_charts(const one_tank_plant *pl, int *chart, long *switches,
 void one_tank_plant_set_hook(one_tank_plant *pl, one_tank_plant_hook hook, void *user);
 
 /* One step of length dt (classical RK4, the runtime's algorithm): discrete updates at its
- * start (one_tank_plant_update), then the state and the liquid masses integrated together.
- * A tank that runs dry ends the step early (returns TANK_EMPTIED; pl->t tells where). */
+ * start (one_tank_plant_update), then the state and the liquid masses integrated together
+ * (in sub-steps where the hinge laws demand, above). A tank that runs dry ends the step early
+ * (returns TANK_EMPTIED; pl->t tells where). */
 int one_tank_plant_step(one_tank_plant *pl, double dt);
-/* Steps until pl->t has advanced by exactly dt (more than one where a tank runs dry). */
+/* Steps of at most the `step` setting until pl->t has advanced by exactly dt. */
 int one_tank_plant_advance(one_tank_plant *pl, double dt);
 
 /* For an external solver: the discrete updates at (pl->t, the current state) -- flame-out,
