@@ -16,6 +16,7 @@ The library also holds runtime/core/c/driver.c, the scheduling loop of engine "c
 from __future__ import annotations
 
 import ctypes
+import math
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,16 @@ ERRORS = {
     -5: "mass matrix not positive definite (pendulum at its joint singularity?)",
     -6: "negative liquid mass (a tank ran dry)", -7: "step length not positive and finite",
     -8: "the external hook failed or gave a non-finite value",
+    -9: "a result that is not finite (the state blew up or a value overflowed)",
+    -10: "a parameter that is not physical (a negative mass or length, an inertia tensor not "
+         "positive definite or breaking the triangle inequality)",
+    -11: "the hinge laws are too stiff for the sub-steps of this step (the damping needs more "
+         "than 256 sub-steps per step setting)",
 }
+# the vector bad_index names, per error code (-9: that of the call, below)
+_BAD_KIND = {-1: "u", -2: "s", -3: "z", -4: "z", -6: "z", -10: "p", -11: "s"}
+_RESULT_KIND = {"step": "z", "advance": "z", "outputs": "y", "derivatives": "z",
+                "event_indicators": "g"}
 
 
 class PlantError(ModelError):
@@ -72,6 +82,7 @@ class Plant:
                       "s": tuple(info["settings"]), "y": tuple(info["outputs"]),
                       "g": tuple(info["indicators"])}
         self.law_tanks = tuple(info["law_tanks"])
+        self.names["p"] = tuple(model.manifest["params"])
         self._index = {k: {n: i for i, n in enumerate(v)} for k, v in self.names.items()}
         self.lib = lib or ctypes.CDLL(str(compile_plant(model)))
         self.lib.sl_plant_size.restype = ctypes.c_long
@@ -100,6 +111,8 @@ class Plant:
         getattr(self.lib, f"{n}_plant_set_hook").argtypes = [ctypes.c_void_p] * 3
         getattr(self.lib, f"{n}_plant_set_hook").restype = None
         self.lib.sl_bad_index.argtypes = [ctypes.c_void_p]
+        self.lib.sl_limit.argtypes = [ctypes.c_void_p]
+        self.lib.sl_limit.restype = ctypes.c_double
         self.lib.sl_time.argtypes = [ctypes.c_void_p]
         self.lib.sl_time.restype = ctypes.c_double
         getattr(self.lib, f"{n}_plant_default_settings").argtypes = [_DP]
@@ -129,7 +142,9 @@ class Plant:
         return getattr(self.lib, f"{self.name}_plant_{fn}")  # cached (lib[...] is not)
 
     def check(self, rc: int, what: str) -> int:
-        """rc, or the error it codes raised (an exception of the hook: that exception)."""
+        """rc, or the error it codes raised with its cause: the entry at fault and, for a
+        refused value, the bound it broke (an exception of the hook: that exception). The
+        failed call left the instance as it was."""
         if rc >= 0:
             return rc
         if rc == -8 and self.hook_error is not None:
@@ -137,9 +152,16 @@ class Plant:
             raise err
         bad = self.bad_index()
         where = ""
-        kind = {-1: "u", -2: "s", -3: "z", -4: "z", -6: "z"}.get(rc)
+        kind = _RESULT_KIND.get(what) if rc == -9 else _BAD_KIND.get(rc)
+        if rc == -1 and what == "set_params":
+            kind = "p"
         if kind is not None and 0 <= bad < len(self.names[kind]):
             where = f" ({self.names[kind][bad]})"
+        elif rc == -9 and what == "step" and bad == -1:
+            where = " (the accelerations at the step end)"
+        limit = float(self.lib.sl_limit(self.ptr))
+        if math.isfinite(limit):
+            where += f"; the largest value it takes here is {limit:.6g}"
         t = self.time()
         raise PlantError(rc, f"{self.name}_plant_{what} at t = {t:.6g} s: "
                          f"{ERRORS.get(rc, f'error {rc}')}{where}")

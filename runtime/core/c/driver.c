@@ -22,9 +22,10 @@ typedef SL_FN(plant) sl_plant;
 #define SL_STOP 32   /* the stop condition holds after this step */
 #define SL_ERR_CALLBACK (-100)
 
-/* for ctypes: the instance's size and two of its fields */
+/* for ctypes: the instance's size and three of its fields */
 long sl_plant_size(void) { return (long)sizeof(sl_plant); }
 int sl_bad_index(const sl_plant *pl) { return pl->bad_index; }
+double sl_limit(const sl_plant *pl) { return pl->limit; }
 double sl_time(const sl_plant *pl) { return pl->t; }
 
 /* Steps until a flag is due. k counts the steps (sampling); events (time, kind, index): kind
