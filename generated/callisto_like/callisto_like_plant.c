@@ -3011,9 +3011,9 @@ static int step_body(plant *pl, double dt)
         if (pl->mdot[i] < 0.0) hk = fmin(hk, pl->m[i] / -pl->mdot[i]);
     hk = fmax(hk, 1e-12);
     if (hk < dt) flags |= CALLISTO_LIKE_PLANT_TANK_EMPTIED;
-    if (!(hk * pl->rho_max <= SUBSTEP_RHO_H)) { /* stiff hinge laws: sub-steps */
+    if (!(hk * pl->rho_max <= SUBSTEP_RHO_H * (1.0 + 1e-9))) { /* stiff laws: sub-steps */
         const int j = pl->rho_mode;
-        const double need = ceil(hk * pl->rho_max / SUBSTEP_RHO_H);
+        const double need = ceil(hk * pl->rho_max / SUBSTEP_RHO_H * (1.0 - 1e-9));
         const double cap = MAX_SUBSTEPS * fmax(1.0, ceil(hk / pl->h_sup * (1.0 - 1e-12)));
         if (!(need <= cap)) {
             /* overdamped, rho ~ C/J: the C that needs no more than cap sub-steps */

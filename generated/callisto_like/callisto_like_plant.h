@@ -57,13 +57,15 @@ extern "C" {
                                                 * `step` (s entry c_theta_<mode>; pl->limit:
                                                 * the largest c_theta it takes there) */
 
-/* Stability of the hinge laws: a step sub-divides itself into n equal RK4 sub-steps (laws
- * held) where h rho > SUBSTEP_RHO_H, rho the largest |eigenvalue| of a mode's hinge law
- * alone, J th'' + C th' + K th = 0 with J = m l^2 (RK4 is stable to h rho = 2.78); the
- * nominal laws never need it (suppression: h rho = 0.5 at h = step). At most MAX_SUBSTEPS per
- * `step` setting of step length; set_settings refuses a c_theta_<mode> beyond that at the
- * current fill (ERR_SETTING, pl->limit the largest it takes). */
-#define CALLISTO_LIKE_PLANT_SUBSTEP_RHO_H 1.0
+/* Stability and accuracy of the hinge laws: a step sub-divides itself into n equal RK4
+ * sub-steps (laws held) where h rho > SUBSTEP_RHO_H, rho the largest |eigenvalue| of a mode's
+ * hinge law alone, J th'' + C th' + K th = 0 with J = m l^2 (RK4 is stable to h rho = 2.78;
+ * 0.5 keeps a heavily damped light mode within 1 % of a 100x finer step,
+ * tests/test_plant_edges.py); the nominal laws never need it (suppression: h rho = 0.5 at
+ * h = step, the bound itself). At most MAX_SUBSTEPS per `step` setting of step length;
+ * set_settings refuses a c_theta_<mode> beyond that at the current fill (ERR_SETTING,
+ * pl->limit the largest it takes). */
+#define CALLISTO_LIKE_PLANT_SUBSTEP_RHO_H 0.5
 #define CALLISTO_LIKE_PLANT_MAX_SUBSTEPS 256
 /* steps shorter than this times max(1, |t|) are refused (ERR_STEP) */
 #define CALLISTO_LIKE_PLANT_STEP_FLOOR 1e-12

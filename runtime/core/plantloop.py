@@ -225,7 +225,7 @@ class PlantLoop:
         if rc == ERR_CALLBACK and self._error is not None:
             err, self._error = self._error, None
             raise err
-        if rc == -3 and self.plant.bad_index() < self.sim.model.nx:
+        if rc in (-3, -9) and self.plant.bad_index() < self.sim.model.nx:  # -9: non-finite
             raise FloatingPointError(f"state became non-finite at t = {self.plant.time():.6g} s")
         return self.plant.check(rc, "step")
 
