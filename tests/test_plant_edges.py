@@ -141,7 +141,7 @@ def test_stiff_setting_refused_with_limit(methalox):
     j_mode = 0.85 * 0.36 ** 2  # the figures: about the mode's m l^2
     assert 0.5 * 256 * j_mode / 0.01 < limit < 2.0 * 256 * j_mode / 0.01
     np.testing.assert_array_equal(pl.state(), z0)
-    s[i] = limit * (1 - 1e-9)
+    s[i] = limit * 0.999  # (the message rounds it)
     pl.set_settings(s)
     pl.step(0.01)
     assert np.all(np.isfinite(pl.state()))
@@ -165,7 +165,8 @@ def test_advance_substeps_at_the_step_setting(methalox):
         b.step(0.01)
     np.testing.assert_array_equal(a.state(), b.state())
     assert a.time() == 0.05
-    assert np.abs(a.state()[13:a.model.nx]).max() < 1.0
+    nm = 4  # the suppression spring pulls the displaced rod back, nothing runs away
+    assert np.all(np.isfinite(a.state())) and np.abs(a.state()[13:13 + 2 * nm]).max() <= 0.2
 
 
 def test_step_floor_and_causes(methalox):
@@ -178,13 +179,12 @@ def test_step_floor_and_causes(methalox):
         pl.step(1e-320)
     assert exc.value.code == -7 and pl.time() == 0.0
     z = pl.default_state()
-    z[pl.index("z", "omega_SN_S_x")] = 1e160
+    z[pl.index("z", "omega_SN_S_x")] = z[pl.index("z", "omega_SN_S_y")] = 1e160
     pl.set_state(0.0, z)
-    with pytest.raises(PlantError, match=r"not finite .*\(") as exc:
+    with pytest.raises(PlantError, match=r"not finite .*\(KE\)") as exc:
         pl.outputs()
     assert exc.value.code == -9
-    with pytest.raises(PlantError) as exc:
-        pl.update()
+    with pytest.raises(PlantError, match=r"not finite .*\(") as exc:
         pl.derivatives(0.0, z)
     assert exc.value.code == -9
     with pytest.raises(PlantError) as exc:

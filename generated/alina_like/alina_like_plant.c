@@ -4518,13 +4518,24 @@ static int attitude_ok(const double *x)
     return n2 > 1e-12 && isfinite(n2);
 }
 
+/* a state's quaternion: degenerate, or so large that its norm overflows (non-finite) */
+static int attitude_code(plant *pl, const double *x)
+{
+    const double n2 = x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6];
+    if (!isfinite(n2)) {
+        pl->bad_index = 3;
+        return ALINA_LIKE_PLANT_ERR_NONFINITE;
+    }
+    return n2 > 1e-12 ? 0 : ALINA_LIKE_PLANT_ERR_ATTITUDE;
+}
+
 /* params: NULL = evaluate them at these masses (clipped at 0) into wp; else those */
 static int rhs(plant *pl, double t, const double *x, const double *masses, const double *params,
                double *xdot)
 {
     int k, rc;
     double *m = pl->wm;
-    if (!attitude_ok(x)) return ALINA_LIKE_PLANT_ERR_ATTITUDE;
+    if ((rc = attitude_code(pl, x)) != 0) return rc;
     if (params == NULL) {
         for (k = 0; k < NT; ++k) m[k] = masses[k] > 0.0 ? masses[k] : 0.0;
         params_at(pl, m, pl->mdot, pl->wp, 1);
@@ -4547,7 +4558,7 @@ static int evaluate(plant *pl, int full)
 {
     double mdot[NT1] = {0.0};
     int rc, i;
-    if (!attitude_ok(pl->x)) return ALINA_LIKE_PLANT_ERR_ATTITUDE;
+    if ((rc = attitude_code(pl, pl->x)) != 0) return rc;
     mass_flow(pl, pl->m, mdot);
     taylor_check(pl, pl->m);
     params_at(pl, pl->m, mdot, pl->p, 1);
