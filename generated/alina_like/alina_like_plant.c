@@ -5178,9 +5178,11 @@ static int step_body(plant *pl, double dt)
         if (pl->mdot[i] < 0.0) hk = fmin(hk, pl->m[i] / -pl->mdot[i]);
     hk = fmax(hk, 1e-12);
     if (hk < dt) flags |= ALINA_LIKE_PLANT_TANK_EMPTIED;
-    if (!(hk * pl->rho_max <= SUBSTEP_RHO_H * (1.0 + 1e-9))) { /* stiff laws: sub-steps */
+    /* stiff laws: sub-steps (the tolerance: a critically damped law's rho has a relative
+     * rounding error of ~sqrt(eps), from the square root of its vanishing discriminant) */
+    if (!(hk * pl->rho_max <= SUBSTEP_RHO_H * (1.0 + 1e-6))) {
         const int j = pl->rho_mode;
-        const double need = ceil(hk * pl->rho_max / SUBSTEP_RHO_H * (1.0 - 1e-9));
+        const double need = ceil(hk * pl->rho_max / SUBSTEP_RHO_H * (1.0 - 1e-6));
         const double cap = MAX_SUBSTEPS * fmax(1.0, ceil(hk / pl->h_sup * (1.0 - 1e-12)));
         if (!(need <= cap)) {
             /* overdamped, rho ~ C/J: the C that needs no more than cap sub-steps */

@@ -61,6 +61,7 @@ static const char *const INV_NAME[N_INV] = {"atomic", "documented code", "finite
                                             "masses", "time", "momentum", "energy",
                                             "stiff settings refused with their limit"};
 static long n_check[N_INV], n_fail[N_INV];
+static long n_code[16];  /* return codes seen, by -rc (0: success, 1: TANK_EMPTIED) */
 
 static void inv(int which, int ok, const char *what, int rc, long step)
 {
@@ -79,6 +80,7 @@ static plant before;
 static void after_call(const plant *pl, int rc, const char *what)
 {
     inv(INV_CODE, documented(rc), what, rc, total_steps);
+    if (documented(rc)) ++n_code[rc < 0 ? -rc : rc];
     if (rc < 0) {
         plant cmp;
         memcpy(&cmp, pl, sizeof cmp);
@@ -222,8 +224,10 @@ static void flight(plant *pl, int n_steps)
                 for (i = NX; i < NZ; ++i) z[i] = fmin(z[i], pl->m[i - NX]);
                 if (CALL(pl, FN(plant_set_state)(pl, pl->t, z), "set_state") == 0)
                     for (i = 0; i < M(PLANT_N_TANKS); ++i) m_prev[i] = pl->m[i];
-            } else {
-                break;
+            } else { /* the fill fell below what the damping setting allows: lift it */
+                const int j = pl->bad_index;
+                s[j] = starts(FN(plant_setting_names)[j], "ratio_") ? NAN : 0.0;
+                CALL(pl, FN(plant_set_settings)(pl, s), "set_settings after ERR_STIFF");
             }
         } else if (r < 0.74) {
             const double dt = urand(1e-3, 0.1);
@@ -389,6 +393,9 @@ int main(int argc, char **argv)
                n_check[w], n_fail[w]);
         fails += n_fail[w] != 0;
     }
+    printf("codes returned:");
+    for (w = 0; w < 12; ++w) printf(" %d: %ld", w > 1 ? -w : w, n_code[w]);
+    printf("\n");
     printf("steps %ld; free motion, worst relative drift: momentum %.3g, angular momentum "
            "%.3g, kinetic energy %+.3g\n", total_steps, worst_dp, worst_dh, worst_de);
     return fails;
