@@ -1103,6 +1103,19 @@ static void params_at(plant *pl, const double *masses, const double *mdot, doubl
 }
 
 /* --- inputs and the right-hand side ------------------------------------------------------- */
+/* cos x for the rod law at every stage: for |x| <= 1 its Taylor series to x^18 (truncation
+ * below 2e-18, i.e. correct to rounding like libm's), else libm, whose cos costs as much as
+ * the rest of the law (it saves and restores the rounding mode) */
+static double cos_law(double x)
+{
+    const double x2 = x * x;
+    if (!(fabs(x) <= 1.0)) return cos(x);
+    return 1.0 + x2 * (-1.0 / 2.0 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0
+           + x2 * (1.0 / 40320.0 + x2 * (-1.0 / 3628800.0 + x2 * (1.0 / 479001600.0
+           + x2 * (-1.0 / 87178291200.0 + x2 * (1.0 / 20922789888000.0
+           + x2 * (-1.0 / 6402373705728000.0)))))))));
+}
+
 /* the model's inputs at (t, x): thrust + (external inputs + hook); hinges: law + external */
 static int model_inputs(plant *pl, double t, const double *x, double *u)
 {
@@ -1132,7 +1145,7 @@ static int model_inputs(plant *pl, double t, const double *x, double *u)
         double cr[2], cz;
         /* law "rod": -C x_B x dx_B/dt, i.e. cos^2(theta_z) on theta_y's rate
          * (slosh_laws.SloshLaws.torques); "joint": -C on both rates */
-        cz = pl->rod_law ? cos(x[MODE[j].theta[1]]) : 1.0;
+        cz = pl->rod_law ? cos_law(x[MODE[j].theta[1]]) : 1.0;
         cr[0] = pl->rod_law ? c * (cz * cz) : c;
         cr[1] = c;
         for (i = 0; i < 2; ++i)
