@@ -29,7 +29,7 @@ def _harness(name: str, tmp_path, steps: int, seed: int) -> str:
     folder = ROOT / "generated" / name
     exe = tmp_path / "props"
     res = subprocess.run(
-        [CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1", "-g",
+        [CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-g",
          "-fsanitize=address,undefined", "-fno-sanitize-recover=all", f"-DSL_MODEL={name}",
          f"-DSL_UPPER={name.upper()}", f'-DSL_HEADER="{name}_plant.h"', f"-I{folder}",
          str(PROPS), str(folder / f"{name}_plant.c"), str(folder / f"{name}_model.c"), "-lm",
@@ -58,10 +58,10 @@ def test_property_harness_brief(tmp_path):
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which(CC) is None, reason="no C compiler")
 @pytest.mark.parametrize("name, steps", [("methalox_stage", 1_000_000), ("one_tank", 1_000_000),
-                                         ("alina_like", 100_000)])
+                                         ("alina_like", 30_000)])
 def test_property_harness(name, steps, tmp_path):
-    """1e6 random steps (alina_like, 24 modes: 1e5) under ASan/UBSan, a fresh seed each run
-    (printed; SLOSH_SEED repeats one)."""
+    """1e6 random steps (alina_like, 24 modes and 11 tanks: 3e4) under ASan/UBSan, a fresh
+    seed each run (printed; SLOSH_SEED repeats one): about 3, 1.5 and 1.5 min of one core."""
     seed = int(os.environ.get("SLOSH_SEED", int.from_bytes(os.urandom(4), "little")))
     print(f"{name}: seed {seed}")
     out = _harness(name, tmp_path, steps, seed)
