@@ -2686,7 +2686,8 @@ int callisto_like_plant_set_settings(plant *pl, const double *s)
 {
     int i, j, lt, any_auto = 0, rc;
     clear_error(pl);
-    if (!(s[S_H] > 0.0) || !isfinite(s[S_H])) return bad(pl, S_H, CALLISTO_LIKE_PLANT_ERR_SETTING);
+    if (!(s[S_H] >= 1e-9) || !isfinite(s[S_H])) /* advance steps at it: above the floor */
+        return bad(pl, S_H, CALLISTO_LIKE_PLANT_ERR_SETTING);
     for (j = 0; j < NM; ++j) {
         const double r = s[S_RATIO + j], c = s[S_CFIX + j];
         if (!isnan(r) && !(r >= 0.0 && isfinite(r)))
