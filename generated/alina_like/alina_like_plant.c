@@ -4559,14 +4559,15 @@ static int rhs(plant *pl, double t, const double *x, const double *masses, const
                ? ALINA_LIKE_PLANT_ERR_SINGULAR : 0;
 }
 
-/* the evaluation at the current (t, x, m) with the flows of the current masses: p, u and
- * y (full = 0: only f_S, domega_S and a_axial, what the laws read) */
 static int bad(plant *pl, int index, int code)
 {
     pl->bad_index = index;
     return code;
 }
 
+/* the evaluation at the current (t, x, m) with the flows of the current masses: p, u and
+ * y (full = 0: only f_S, domega_S and a_axial, what the laws read); non-finite values are
+ * an error */
 static int evaluate(plant *pl, int full)
 {
     double mdot[NT1] = {0.0};
@@ -4589,7 +4590,8 @@ static int evaluate(plant *pl, int full)
             if (!isfinite(pl->y[I_F[i]]) || !isfinite(pl->y[I_DW[i]]))
                 return bad(pl, -1, ALINA_LIKE_PLANT_ERR_NONFINITE);
         for (i = 0; i < NLT; ++i)
-            if (!isfinite(pl->y[LTANK[i].accel_y])) return bad(pl, -1, ALINA_LIKE_PLANT_ERR_NONFINITE);
+            if (!isfinite(pl->y[LTANK[i].accel_y]))
+                return bad(pl, -1, ALINA_LIKE_PLANT_ERR_NONFINITE);
     }
     pl->stale = 0;
     pl->y_full = full;
