@@ -407,10 +407,12 @@ def _write_zip(path: Path, entries: dict[str, bytes]) -> None:
         raise
 
 
-def build_fmu(model_dir: Path, out_path: Path | None = None, equations: bool = False) -> Path:
+def build_fmu(model_dir: Path, out_path: Path | None = None, equations: bool = False,
+              hinge_torques: bool = False) -> Path:
     """Build the FMI 2.0 FMU (ME + CS) of a generated model; default <model_dir>/<name>.fmu.
-    The whole vehicle (the generated plant, generator/fmu_plant.py), or with `equations` the
-    bare equations of motion (mass properties as inputs)."""
+    The whole vehicle (the generated plant, generator/fmu_plant.py; `hinge_torques`: with the
+    expert inputs tau_y/z_ext_<mode>), or with `equations` the bare equations of motion (mass
+    properties as inputs)."""
     model_dir = Path(model_dir)
     if equations:
         name, sources, xml = render(model_dir)
@@ -418,7 +420,7 @@ def build_fmu(model_dir: Path, out_path: Path | None = None, equations: bool = F
         from slosh.generator.fmu_plant import PlantFmuError, render_plant
 
         try:
-            name, sources, xml = render_plant(model_dir, _UNITS, _BASE_ORDER)
+            name, sources, xml = render_plant(model_dir, _UNITS, _BASE_ORDER, hinge_torques)
         except PlantFmuError as err:
             raise FmuError(str(err)) from None
     out_path = Path(out_path) if out_path is not None else model_dir / f"{name}.fmu"
@@ -455,6 +457,9 @@ def cli_fmu(argv: list[str] | None = None) -> int:
     parser.add_argument("--equations", action="store_true",
                         help="export the bare equations of motion (mass properties, hinge "
                         "torques as inputs) instead of the whole vehicle's plant")
+    parser.add_argument("--hinge-torques", action="store_true",
+                        help="plant FMU: also export the external hinge torque inputs "
+                        "tau_y/z_ext_<mode> (an outside slosh law; default: held at 0)")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
     if args.output is not None and len(args.vehicles) > 1:
@@ -469,7 +474,8 @@ def cli_fmu(argv: list[str] | None = None) -> int:
         try:
             folder = path if path.is_dir() else build(path, out_root, force=args.force,
                                                       progress=say).out_dir
-            fmu = build_fmu(folder, args.output, equations=args.equations)
+            fmu = build_fmu(folder, args.output, equations=args.equations,
+                            hinge_torques=args.hinge_torques)
         except VehicleError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2

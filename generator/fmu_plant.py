@@ -12,23 +12,24 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
-from slosh.generator import __version__
+from slosh.generator import __version__, fluids
 from slosh.generator.fmi_templates import environment, guid
 from slosh.generator.layout import describe
 
 # (prefix, unit, description) of the plant's own names; longest prefix wins
 _PLANT_TEXT = [
     ("m_liq_", "kg", "liquid mass in the tank"),
-    ("throttle_", "1", "throttle command of the engine (0..1 of full thrust; below its "
-     "throttle range: off, else clamped to it)"),
+    ("throttle_", "1", "throttle command of the engine (fraction of full thrust)"),
     ("tvc_y_", "rad", "TVC angle of the engine about F_S y (applied first), clamped to its "
      "gimbal limit"),
     ("tvc_z_", "rad", "TVC angle of the engine about F_S z (applied second), clamped to its "
      "gimbal limit"),
-    ("level_", "1", "level of one thruster of the cluster (0..1; below its minimum: off)"),
-    ("suppress_", "1", "slosh suppression request of the tank (>= 0.5: suppressed)"),
+    ("level_", "1", "level of one thruster of the cluster (fraction of its thrust)"),
+    ("suppress_", "1", "slosh suppression request of the tank (true: suppressed; its end "
+     "restarts the pendula at restart_*)"),
     ("F_ext_S_", "N", "external force at the F_S origin, F_S components (added to thrust)"),
     ("T_ext_S_", "N.m", "external torque about the F_S origin, F_S components"),
     ("g_N_", "m/s2", "uniform gravitational acceleration, N components (added to the "
@@ -42,8 +43,8 @@ _PLANT_TEXT = [
     ("c_theta_", "N.m.s/rad", "fixed extra hinge damping of the mode (added to the law's)"),
     ("auto_below", "m/s2", "automatic suppression: suppress below this axial acceleration"),
     ("auto_above", "m/s2", "automatic suppression: release above this axial acceleration"),
-    ("auto_", "1", "automatic suppression of the tank on low axial acceleration (0/1)"),
-    ("com_override_on_", "1", "use com_override of the tank while it is suppressed (0/1)"),
+    ("auto_", "1", "automatic suppression of the tank on low axial acceleration"),
+    ("com_override_on_", "1", "use com_override of the tank while it is suppressed"),
     ("com_override_", "m", "liquid CoM height above the tank bottom while the tank is "
      "suppressed (with com_override_on_<tank> = 1)"),
     ("restart_theta_y_", "rad", "theta_y given to the mode when a suppression request ends"),
@@ -58,14 +59,15 @@ _PLANT_TEXT = [
     ("damping_law", "1", "hinge damping law: 1 rod (default: the torque against the rod's "
      "rate relative to the tank, the same in both pendulum charts), 0 joint (on both angle "
      "rates of the chart in use)"),
-    ("fill_", "1", "fill fraction of the tank (liquid mass / capacity)"),
-    ("mdot_", "kg/s", "mass flow out of the tank (negative while it drains)"),
+    ("fill_", "1", "fill fraction of the tank (propellant mass / capacity)"),
+    ("mdot_", "kg/s", "rate of change dm/dt of the tank's propellant mass (negative while "
+     "it drains)"),
     ("F_thrust_S_", "N", "total thrust force, F_S components"),
     ("T_thrust_S_", "N.m", "total thrust torque about the F_S origin, F_S components"),
     ("thrust_total", "N", "magnitude of the total thrust force"),
-    ("flameout_", "1", "flame-out of the propulsor (1: its feed ran dry)"),
+    ("flameout_", "1", "flame-out of the propulsor (true: its feed ran dry; it stays out)"),
     ("t_flameout_", "s", "time of the propulsor's flame-out (0 before)"),
-    ("suppressed_", "1", "the tank's slosh is suppressed (1) or free (0)"),
+    ("suppressed_", "1", "the tank's slosh is suppressed (true) or free (false)"),
     ("omega_slosh_", "rad/s", "natural frequency sqrt(a_x / l) of the mode"),
     ("y_c_theta_", "N.m.s/rad", "hinge damping the mode sees (law + fixed + suppression)"),
     ("gamma_", "1", "damping ratio the mode's law uses"),
@@ -103,6 +105,100 @@ def _r(v: float) -> str:
     return repr(float(v))
 
 
+# FMI types and variabilities beyond Real/continuous (docs/fmu.md, "Variables"): flags are
+# Boolean, counters and law selectors Integer; event-only signals (held between the plant's
+# law updates) are discrete. Settings: Boolean auto_<tank> (law tanks) and com_override_on_*.
+_BOOLEAN_OUT = ("flameout_", "suppressed_")
+_INTEGER_OUT = ("chart_",)  # chart_<mode>, chart_switches_<mode>
+_DISCRETE_OUT = ("t_flameout_", "gamma_", "y_c_theta_", "max_psi_", "t_max_psi_",
+                 "time_beyond_", "low_accel_time_", "max_theta_z_")
+# outputs of the state alone (no direct feedthrough of any input): tested in test_fmu.py
+_STATE_ONLY_OUT = ("m_total", "com_S_", "KE", "p_N_", "H_N_", "r_bob_S_", "v_bob_S_",
+                   "y_theta_", "y_m_liq_", "fill_")
+
+
+def _fmi_type(kind: str, name: str, law_tanks: list[str]) -> str:
+    if kind == "u" and name.startswith("suppress_"):
+        return "Boolean"
+    if kind == "co" or (kind == "s" and name in {f"auto_{t}" for t in law_tanks}):
+        return "Boolean"
+    if kind == "s" and name == "damping_law":
+        return "Integer"
+    if kind == "y" and name.startswith(_BOOLEAN_OUT):
+        return "Boolean"
+    if kind == "y" and name.startswith(_INTEGER_OUT):
+        return "Integer"
+    return "Real"
+
+
+def _start(ftype: str, v: float) -> str:
+    if ftype == "Boolean":
+        return "true" if v != 0.0 else "false"
+    if ftype == "Integer":
+        return str(int(v))
+    return _r(v)
+
+
+def _c_rows(c_text: str, struct: str) -> list[tuple[list[float], str]]:
+    """The rows of a generated `static const struct <struct> NAME[...] = {...};` table: the
+    numbers of each row and its trailing comment (the propulsor's name)."""
+    m = re.search(rf"static const struct {struct} \w+\[\w+\] = \{{\n(.*?)\n\}};", c_text, re.S)
+    if m is None:
+        raise PlantFmuError(f"plant C: no {struct} table (stale files? regenerate)")
+    rows = []
+    for line in m.group(1).splitlines():
+        body, _, comment = line.partition("/*")
+        nums = [float(v) for v in re.findall(r"-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?", body)]
+        rows.append((nums, comment.replace("*/", "").strip()))
+    return rows
+
+
+def _propulsion_text(c_text: str) -> dict[str, str]:
+    """Descriptions of the command inputs from the plant's own propulsion tables (PROPS,
+    UNITS in <name>_plant.c): each engine's throttle rule with its numbers, each cluster
+    thruster's mounting point and direction in F_S."""
+    props = _c_rows(c_text, "prop_row")
+    units = _c_rows(c_text, "unit_row")
+    out: dict[str, str] = {}
+
+    def rule(thrust: float, lo: float, hi: float, what: str) -> str:
+        if lo > 0.0:
+            return (f"{what}: fraction of full thrust {thrust:g} N; off below {0.5 * lo:g} "
+                    f"(half the minimum throttle), from there to {lo:g} raised to {lo:g}, "
+                    f"clamped to {hi:g} above")
+        return f"{what}: fraction of full thrust {thrust:g} N; off at 0 or below, clamped to {hi:g}"
+
+    for nums, pname in props:
+        kind, unit0, n_unit, thrust, _isp, lo, hi, gimbal = nums[:8]
+        if kind == 0:
+            out[f"throttle_{pname}"] = rule(thrust, lo, hi, f"throttle of engine {pname}")
+            if gimbal > 0.0:
+                deg = math.degrees(gimbal)
+                out[f"tvc_y_{pname}"] = (f"TVC angle of engine {pname}: rotation of its thrust "
+                                         f"direction about F_S y (applied first), clamped to "
+                                         f"+-{deg:g} deg")
+                out[f"tvc_z_{pname}"] = (f"TVC angle of engine {pname}: rotation about F_S z "
+                                         f"(applied after tvc_y), clamped to +-{deg:g} deg")
+            continue
+        for i in range(int(n_unit)):
+            (d, r) = (units[int(unit0) + i][0][:3], units[int(unit0) + i][0][3:6])
+            vec = ", ".join(f"{v:g}" for v in d)
+            pos = ", ".join(f"{v:g}" for v in r)
+            out[f"level_{pname}_{i + 1}"] = rule(
+                thrust, lo, hi, f"level of thruster {i + 1} of cluster {pname} at "
+                f"r = ({pos}) m in F_S, thrust along ({vec}) in F_S")
+    return out
+
+
+def _mass_word(tank: dict) -> str:
+    """'liquid' for a liquid, 'gas' for a gas (a fluid without surface tension)."""
+    try:
+        return "gas" if fluids.fluid(str(tank.get("fluid", ""))).surface_tension is None \
+            else "liquid"
+    except KeyError:
+        return "liquid"
+
+
 def _plant_facts(model_dir: Path) -> tuple[dict, dict, str, str]:
     path = model_dir / "manifest.json"
     if not path.is_file():
@@ -120,8 +216,10 @@ def _plant_facts(model_dir: Path) -> tuple[dict, dict, str, str]:
     return man, man["plant"], h_path.read_text(), c_path.read_text()
 
 
-def render_plant(model_dir: Path, units: dict, base_order: tuple) -> tuple[str, dict, str]:
-    """(name, {file in sources/: text}, modelDescription.xml) of the plant FMU."""
+def render_plant(model_dir: Path, units: dict, base_order: tuple,
+                 hinge_torques: bool = False) -> tuple[str, dict, str]:
+    """(name, {file in sources/: text}, modelDescription.xml) of the plant FMU.
+    hinge_torques: export the expert inputs tau_y/z_ext_<mode> (else held at 0)."""
     model_dir = Path(model_dir)
     man, plant, h_text, c_text = _plant_facts(model_dir)
     name = man["name"]
@@ -133,14 +231,21 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple) -> tuple[str, 
     m_init = z0[nx:]
     if z[:nx] != list(man["states"]) or z[nx:] != [f"m_liq_{t}" for t in tanks]:
         raise PlantFmuError(f"{model_dir}: plant states differ from the model's")
+    commands = _propulsion_text(c_text)
+    word = {t["name"]: _mass_word(t) for t in man["tanks"]}
 
     variables: list[dict] = []
 
     def add(kind: str, fmi_name: str, causality: str, variability: str, initial, start,
             unit: str, desc: str, **extra) -> dict:
+        ftype = _fmi_type(kind, fmi_name, law_tanks)
+        if ftype != "Real" and variability == "continuous":
+            variability = "discrete"
         v = {"kind": kind, "name": fmi_name, "vr": len(variables), "index": len(variables) + 1,
              "causality": causality, "variability": variability, "initial": initial,
-             "start": start, "unit": unit, "description": desc, "derivative": None, **extra}
+             "start": start, "unit": unit if ftype == "Real" else None, "description": desc,
+             "derivative": None, "type": ftype, "nominal": None, "dependencies": None,
+             **extra}
         variables.append(v)
         return v
 
@@ -148,20 +253,30 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple) -> tuple[str, 
     for i, n in enumerate(z):
         if i < nx:
             unit, desc = describe(n)
-            add("z", n, "output", "continuous", "exact", _r(x0[i]), unit, desc)
+            v = add("z", n, "output", "continuous", "exact", _r(x0[i]), unit, desc)
         else:
-            add("z", n, "output", "continuous", "calculated", None, "kg",
-                f"liquid mass in tank {n[6:]} (starts at m0_liq_{n[6:]})")
+            t = n[6:]
+            v = add("z", n, "output", "continuous", "calculated", None, "kg",
+                    f"{word[t]} mass in tank {t} (starts at m0_liq_{t})")
+        v["nominal"] = _r(_nominal(n))
+        v["dependencies"] = str(v["index"])
     der_unit = {"m": "m/s", "1": "1/s", "m/s": "m/s2", "rad": "rad/s", "rad/s": "rad/s2",
                 "kg": "kg/s"}
     for i, n in enumerate(z):
         unit = variables[i]["unit"]
         add("dz", f"der({n})", "local", "continuous", "calculated", None, der_unit[unit],
             f"time derivative of {n}", derivative=i + 1)
-    for n in u:
+    u_plant = []
+    for j, n in enumerate(u):
+        if n.startswith(("tau_y_ext_", "tau_z_ext_")) and not hinge_torques:
+            continue
         unit, desc = _text(n)
+        desc = commands.get(n, desc)
         disc = n.startswith(_DISCRETE_INPUTS)
-        add("u", n, "input", "discrete" if disc else "continuous", None, "0.0", unit, desc)
+        ftype = _fmi_type("u", n, law_tanks)
+        add("u", n, "input", "discrete" if disc else "continuous", None, _start(ftype, 0.0),
+            unit, desc)
+        u_plant.append(j)
     ratio_idx, co_idx = [], []
     for i, (n, v) in enumerate(zip(s, s0, strict=True)):
         unit, desc = _text(n)
@@ -171,15 +286,15 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple) -> tuple[str, 
         elif n.startswith("com_override_"):
             co_idx.append(i)
             v = 0.0 if math.isnan(v) else v
-        add("s", n, "parameter", "fixed" if n == "step" else "tunable", "exact", _r(v), unit,
-            desc)
+        add("s", n, "parameter", "fixed" if n == "step" else "tunable", "exact",
+            _start(_fmi_type("s", n, law_tanks), v), unit, desc)
     for i, lt in zip(co_idx, law_tanks, strict=True):
         on = 0.0 if math.isnan(s0[i]) else 1.0
-        add("co", f"com_override_on_{lt}", "parameter", "tunable", "exact", _r(on), "1",
-            _text(f"com_override_on_{lt}")[1])
+        add("co", f"com_override_on_{lt}", "parameter", "tunable", "exact",
+            _start("Boolean", on), "1", _text(f"com_override_on_{lt}")[1])
     for t, m0 in zip(tanks, m_init, strict=True):
         add("m0", f"m0_liq_{t}", "parameter", "fixed", "exact", _r(m0), "kg",
-            f"initial liquid mass of tank {t}")
+            f"initial {word[t]} mass of tank {t}")
     add("mu", "mu_gravity", "parameter", "fixed", "exact", "0.0", "m3/s2",
         "gravitational parameter of a point-mass central body at the N origin: g_N = "
         "-mu r_SN_N / |r_SN_N|^3 at the F_S origin, evaluated at every integration stage "
@@ -188,10 +303,17 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple) -> tuple[str, 
         "Co-Simulation: inner RK4 step (0: the plant's step); each communication step is "
         "divided into ceil(H / cs_step) steps")
     taken = {v["name"] for v in variables}
+    state_idx = " ".join(str(v["index"]) for v in variables if v["kind"] == "z")
     for n in y:
         fmi_name = f"y_{n}" if n in taken else n
         unit, desc = _text(fmi_name, n)
-        add("y", fmi_name, "output", "continuous", "calculated", None, unit, desc)
+        if n.startswith("m_liq_") and n[6:] in word:
+            desc = f"{word[n[6:]]} mass in the tank"
+        disc = fmi_name.startswith(_DISCRETE_OUT)
+        v = add("y", fmi_name, "output", "discrete" if disc else "continuous", "calculated",
+                None, unit, desc)
+        if fmi_name.startswith(_STATE_ONLY_OUT):
+            v["dependencies"] = state_idx
     names = [v["name"] for v in variables]
     if len(set(names)) != len(names):
         raise PlantFmuError(f"{name}: duplicate FMI variable names")
@@ -199,16 +321,18 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple) -> tuple[str, 
     by_kind: dict[str, list[dict]] = {}
     for v in variables:
         by_kind.setdefault(v["kind"], []).append(v)
-    used_units = sorted({v["unit"] for v in variables})
+    used_units = sorted({v["unit"] for v in variables if v["unit"] is not None})
     unit_defs = []
     for un in used_units:
         if un not in units:
             raise PlantFmuError(f"unit {un!r} has no base-unit definition")
         unit_defs.append({"name": un, "base": [(k, units[un][k]) for k in base_order
                                                if k in units[un]]})
-    outputs = [{"index": v["index"]} for v in by_kind["z"] + by_kind["y"]]
+    outputs = [{"index": v["index"], "dependencies": v["dependencies"]}
+               for v in by_kind["z"] + by_kind["y"]]
     initial_unknowns = [{"index": v["index"]} for v in variables
                         if v["causality"] in ("output", "local") and v["initial"] == "calculated"]
+    type_code = {"Real": 0, "Integer": 1, "Boolean": 2}
     ctx = {
         "name": name, "NAME": name.upper(), "generator_version": __version__,
         "vehicle_sha256": man.get("vehicle_sha256", ""),
@@ -220,11 +344,12 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple) -> tuple[str, 
         "derivatives": [{"index": v["index"]} for v in by_kind["dz"]],
         "initial_unknowns": initial_unknowns,
         "n_z": len(z), "n_x": nx, "n_t": len(tanks), "n_lt": len(law_tanks),
+        "n_u_fmi": len(u_plant), "u_plant": u_plant,
+        "vr_types": [type_code[v["type"]] for v in variables],
         "ratio_idx": ratio_idx, "co_idx": co_idx,
         "s_names": s, "u_names": u, "z_names": z, "y_fmi": [v["name"] for v in by_kind["y"]],
         "m_init": [_r(v) for v in m_init],
-        "z_nominal": [_r(NOMINAL_SMALL if n.startswith(("theta_", "dtheta_", "omega_")) else 1.0)
-                      for n in z],
+        "z_nominal": [_r(_nominal(n)) for n in z],
         "source_files": ["fmu.c", f"{name}_plant.c", f"{name}_model.c"],
         "plant_sha256": plant.get("sha256", ""),
     }
@@ -239,6 +364,12 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple) -> tuple[str, 
     }
     xml = x_env.get_template("plant_modelDescription.xml.j2").render(**ctx)
     return name, sources, xml
+
+
+def _nominal(state: str) -> float:
+    """Nominal of a state (scales an importer's absolute tolerances): pendulum angles and
+    rates and body rates are small, 1e-3 (rad, rad/s); 1 elsewhere."""
+    return NOMINAL_SMALL if state.startswith(("theta_", "dtheta_", "omega_")) else 1.0
 
 
 def _plant_defaults(model_dir: Path, name: str, nz: int, ns: int) -> tuple[list[float],

@@ -30,11 +30,21 @@ def rotate_direction(d0: np.ndarray, tvc: tuple[float, float]) -> np.ndarray:
     return np.array([cz * e0 - sz * e1, sz * e0 + cz * e1, e2])
 
 
+def level(command: float, lo: float, hi: float) -> float:
+    """A unit's throttle level from its command [1]: off (0) at or below 0 and below half the
+    minimum throttle `lo` (a small command for "off" does not ignite the engine), else clamped
+    to [lo, hi]. The C plant's unit_level is the same rule."""
+    if command <= 0.0 or command < 0.5 * lo:
+        return 0.0
+    return min(max(command, lo), hi)
+
+
 @dataclass
 class Commands:
     """Actuator commands held by the GNC between its updates.
 
-    throttle: per engine, 0..1 (clipped to the engine's throttle range when > 0);
+    throttle: per engine, 0..1 (off below half the engine's minimum throttle, else clipped
+    to its throttle range: `level`);
     tvc: per engine, (angle about y, angle about z) in rad (clipped to the gimbal limit);
     thrusters: per cluster, one level 0..1 per unit (on-time fraction for pulsed thrusters).
     """
@@ -75,9 +85,9 @@ class Propulsion:
         lo, hi = spec.throttle_range
         if spec.kind == "engine":
             t = float(cmd.throttle.get(spec.name, 0.0))
-            return np.array([0.0 if t <= 0.0 else min(max(t, lo), hi)])
+            return np.array([level(t, lo, hi)])
         raw = cmd.thrusters.get(spec.name, [0.0] * len(spec.units))
-        return np.array([0.0 if v <= 0.0 else min(max(float(v), lo), hi) for v in raw])
+        return np.array([level(float(v), lo, hi) for v in raw])
 
     def force_torque(self, cmd: Commands) -> tuple[np.ndarray, np.ndarray]:
         """Total force on the structure and torque about the F_S origin, F_S components."""
