@@ -2683,7 +2683,8 @@ static double unit_level(const plant *pl, int pr, int unit)
     const double lo = PROPS[pr].lo, hi = PROPS[pr].hi;
     const double v = pl->level[unit];
     if (pl->flameout[pr]) return 0.0;
-    if (v <= 0.0) return 0.0;
+    /* below half the minimum throttle: off (a small command is no ignition); else clamped */
+    if (v <= 0.0 || v < 0.5 * lo) return 0.0;
     return fmin(fmax(v, lo), hi);
 }
 
