@@ -144,11 +144,15 @@ def start_values(man: dict, run: dict, mu: float = MU_MOON) -> dict[str, float]:
 
 
 def input_table(man: dict, ut: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The plant input vectors as FMPy's input table of the FMU's inputs (the hinge torques,
+    not exported, must be 0: the runtime's runs here have no outside slosh law)."""
     names = man["plant"]["inputs"]
-    sig = np.zeros(len(ut), dtype=[("time", float)] + [(n, float) for n in names])
+    fmu_in = [n for n in names if not n.startswith("tau_")]
+    assert not np.any(u[:, [names.index(n) for n in names if n.startswith("tau_")]])
+    sig = np.zeros(len(ut), dtype=[("time", float)] + [(n, float) for n in fmu_in])
     sig["time"] = ut
-    for i, n in enumerate(names):
-        sig[n] = u[:, i]
+    for n in fmu_in:
+        sig[n] = u[:, names.index(n)]
     return sig
 
 
@@ -198,7 +202,8 @@ def test_validates_and_declares_the_plant(alina):
     var = {v.name: v for v in md.modelVariables}
     pl = man["plant"]
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
-    assert inputs == pl["inputs"]  # commands, loads, gravity, hinge torques, in plant order
+    # commands, loads, gravity in plant order; the hinge torques only with --hinge-torques
+    assert inputs == [n for n in pl["inputs"] if not n.startswith("tau_")]
     assert var["throttle_main"].variability == "discrete" and var["g_N_x"].unit == "m/s2"
     assert var["tvc_y_main"].unit == "rad" and var["F_ext_S_x"].unit == "N"
     assert var["y_m_liq_BOT1"].unit == "kg" and var["mdot_BOT1"].unit == "kg/s"
@@ -270,7 +275,8 @@ def check_propellant(man: dict, run: dict, res) -> None:
             lo, hi = p.throttle_range
             levels = ([u[f"throttle_{p.name}"]] if p.kind == "engine"
                       else [u[f"level_{p.name}_{i + 1}"] for i in range(len(p.units))])
-            flow = sum(min(max(v, lo), hi) for v in levels if v > 0.0) * p.thrust / (p.isp * G0)
+            flow = sum(min(max(v, lo), hi) for v in levels
+                       if v > 0.0 and v >= 0.5 * lo) * p.thrust / (p.isp * G0)
             expected += flow * dt
     tanks = [f"m_liq_{t['name']}" for t in man["tanks"]]
     used = sum(res[n][0] - res[n][-1] for n in tanks)
@@ -505,7 +511,7 @@ def bad_parameter_report(fmu_path: str) -> dict:
 
     s = new()
     case("negative_m0", s.setReal, [vr["m0_liq_BOT1"]], [-1.0])
-    case("flag_not_0_or_1", s.setReal, [vr["com_override_on_BOT1"]], [0.5])
+    case("flag_as_real", s.setReal, [vr["com_override_on_BOT1"]], [1.0])  # a Boolean
     case("nan_throttle", s.setReal, [vr["throttle_main"]], [float("nan")])
     case("set_output", s.setReal, [vr["thrust_total"]], [1.0])
     case("mass_state", s.setReal, [vr["m_liq_BOT1"]], [1.0])
@@ -522,7 +528,7 @@ def bad_parameter_report(fmu_path: str) -> dict:
     s.enterInitializationMode()
     s.exitInitializationMode()
     case("step_fixed_after_init", s.setReal, [vr["step"]], [0.02])
-    case("bad_tunable_setting", s.setReal, [vr["auto_BOT1"]], [0.5])
+    case("bad_tunable_setting", s.setInteger, [vr["damping_law"]], [2])
     case("good_tunable_setting", s.setReal, [vr["c_theta_BOT1_1"]], [0.1])
     case("step_after_good", s.doStep, 0.0, 0.05)
     s.terminate()
@@ -538,11 +544,11 @@ def test_bad_parameters_are_rejected_with_a_message(alina):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     rep = json.loads(proc.stdout.strip().splitlines()[-1])
-    expect = {"negative_m0": "m0_liq_BOT1", "flag_not_0_or_1": "com_override_on_BOT1",
+    expect = {"negative_m0": "m0_liq_BOT1", "flag_as_real": "com_override_on_BOT1 is Boolean",
               "nan_throttle": "throttle_main", "set_output": "thrust_total",
               "mass_state": "m0_liq_BOT1", "bad_setting_at_init": "angle_bound",
               "overfull_tank": "m_liq_BOT1", "step_fixed_after_init": "step",
-              "bad_tunable_setting": "auto_BOT1"}
+              "bad_tunable_setting": "damping_law"}
     for label, name in expect.items():
         assert rep[label]["failed"], label
         assert any(name in m for m in rep[label]["messages"]), (label, rep[label])
@@ -563,7 +569,8 @@ def _state_case(fmu: Path, kind: str) -> None:
 
     md = fmpy.read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    outs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    outs = [v.valueReference for v in md.modelVariables
+            if v.causality == "output" and v.type == "Real"]
     unzipped = fmpy.extract(str(fmu))
     cls = FMU2Slave if kind == "CoSimulation" else FMU2Model
     nz, ni = md.numberOfContinuousStates, md.numberOfEventIndicators
@@ -705,7 +712,7 @@ def test_fmi_layer_is_sanitizer_clean(tmp_path, name):
     inputs = [v for v in md.modelVariables if v.causality == "input"]
     outputs = [v for v in md.modelVariables if v.name == "m_total" or
                (v.causality == "output" and v.initial == "calculated" and "m_liq" not in v.name
-                and v.valueReference > var["cs_step"].valueReference)]
+                and v.valueReference > var["cs_step"].valueReference and v.type == "Real")]
     sets = []
     for v in inputs:  # a little of everything
         if v.name.startswith(("throttle_", "level_")):
@@ -727,7 +734,7 @@ def test_fmi_layer_is_sanitizer_clean(tmp_path, name):
     assert res.returncode == 0, res.stderr[-3000:]
     nz = md.numberOfContinuousStates
     args = [str(exe), md.guid, str(nz), str(inputs[0].valueReference), str(len(inputs)),
-            str(outputs[0].valueReference), str(len(outputs)), str(md.numberOfEventIndicators),
+            ",".join(str(v.valueReference) for v in outputs), str(len(outputs)), str(md.numberOfEventIndicators),
             *sets]
     out = subprocess.run(args, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stdout + out.stderr

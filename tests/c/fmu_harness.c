@@ -3,7 +3,7 @@
  * ASan/UBSan by tests/test_fmu.py): two Co-Simulation instances stepped together (identical to
  * the bit), one Model Exchange instance through its events with explicit Euler, bad calls
  * rejected; FMU states (get, run on, set, run again: the same bits; serialized, deserialized
- * into the other instance: the same bits; bad serialized states and the other kind's refused). Usage: fmu_harness GUID NZ VR_U NU VR_Y NY NI [VR=VALUE ...] (inputs or parameters
+ * into the other instance: the same bits; bad serialized states and the other kind's refused). Usage: fmu_harness GUID NZ VR_U NU VR_Y,... NY NI [VR=VALUE ...] (inputs or parameters
  * set before initialization). Prints "ok" and exits 0, or names the failed check, exit 1.
  */
 #include <math.h>
@@ -97,7 +97,7 @@ int main(int argc, char **argv)
     double ya[MAXV], yb[MAXV], yc[MAXV], z[MAXV], z_saved[MAXV], dz[MAXV], t = 0.0, t_saved;
     double t_b, nan_v = NAN;
     const char *guid;
-    int nz, nu, ny, ni, vr_u, vr_yy, i, k, errors;
+    int nz, nu, ny, ni, vr_u, i, k, errors;
     fmi2EventInfo ev, ev_saved;
     fmi2FMUstate st, st2, cs_state;
     fmi2Byte *bytes;
@@ -107,7 +107,6 @@ int main(int argc, char **argv)
     nz = atoi(argv[2]);
     vr_u = atoi(argv[3]);
     nu = atoi(argv[4]);
-    vr_yy = atoi(argv[5]);
     ny = atoi(argv[6]);
     ni = atoi(argv[7]);
     CHECK(nz > 0 && nz < MAXV && ny > 0 && ny < MAXV && nu > 0 && ni >= 0 && ni < 64, "sizes");
@@ -119,7 +118,15 @@ int main(int argc, char **argv)
         set_vr[n_set] = (fmi2ValueReference)strtoul(argv[i], NULL, 10);
         set_val[n_set++] = strtod(eq + 1, NULL);
     }
-    for (i = 0; i < ny; ++i) vr_y[i] = (fmi2ValueReference)(vr_yy + i);
+    {   /* VR_Y: the Real outputs' value references, comma-separated */
+        const char *p = argv[5];
+        for (i = 0; i < ny; ++i) {
+            char *end;
+            vr_y[i] = (fmi2ValueReference)strtoul(p, &end, 10);
+            CHECK(end != p && (*end == ',' || (*end == '\0' && i == ny - 1)), "VR_Y list");
+            p = end + (*end == ',');
+        }
+    }
 
     /* two Co-Simulation instances, stepped in turn: the same outputs to the bit */
     a = start(fmi2CoSimulation, guid, &cb);
