@@ -112,9 +112,10 @@ _BOOLEAN_OUT = ("flameout_", "suppressed_")
 _INTEGER_OUT = ("chart_",)  # chart_<mode>, chart_switches_<mode>
 _DISCRETE_OUT = ("t_flameout_", "gamma_", "y_c_theta_", "max_psi_", "t_max_psi_",
                  "time_beyond_", "low_accel_time_", "max_theta_z_")
-# outputs of the state alone (no direct feedthrough of any input): tested in test_fmu.py
-_STATE_ONLY_OUT = ("m_total", "com_S_", "KE", "p_N_", "H_N_", "r_bob_S_", "v_bob_S_",
-                   "y_theta_", "y_m_liq_", "fill_")
+# outputs of the state alone (no direct feedthrough of any input; tested in
+# test_fmu_conformance.py). Not the velocities, momenta and KE: a draining tank's pendulum
+# length changes at a rate set by the commanded flow.
+_STATE_ONLY_OUT = ("m_total", "com_S_", "r_bob_S_", "y_theta_", "y_m_liq_", "fill_")
 
 
 def _fmi_type(kind: str, name: str, law_tanks: list[str]) -> str:
@@ -233,12 +234,25 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple,
         raise PlantFmuError(f"{model_dir}: plant states differ from the model's")
     commands = _propulsion_text(c_text)
     word = {t["name"]: _mass_word(t) for t in man["tanks"]}
+    owners = [(f"{t['name']}_{i + 1}", "mode") for t in man["tanks"]
+              for i in range(t["n_modes"])]
+    owners += [(t, "tank") for t in tanks]
+    owners += [(row[1], "propulsor") for row in _c_rows(c_text, "prop_row")]
+    owners.sort(key=lambda o: -len(o[0]))  # BOT1_1 before BOT1
+
+    def of(n: str, desc: str) -> str:
+        """The description with what the variable belongs to (the plant's own names)."""
+        for tag, what in owners:
+            if (n.endswith(f"_{tag}") or f"_{tag}_" in n) and f" {tag}" not in desc:
+                return f"{desc} ({what} {tag})"
+        return desc
 
     variables: list[dict] = []
 
     def add(kind: str, fmi_name: str, causality: str, variability: str, initial, start,
             unit: str, desc: str, **extra) -> dict:
         ftype = _fmi_type(kind, fmi_name, law_tanks)
+        desc = of(fmi_name, desc)
         if ftype != "Real" and variability == "continuous":
             variability = "discrete"
         v = {"kind": kind, "name": fmi_name, "vr": len(variables), "index": len(variables) + 1,
