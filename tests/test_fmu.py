@@ -734,8 +734,8 @@ def test_fmi_layer_is_sanitizer_clean(tmp_path, name):
     assert res.returncode == 0, res.stderr[-3000:]
     nz = md.numberOfContinuousStates
     args = [str(exe), md.guid, str(nz), str(inputs[0].valueReference), str(len(inputs)),
-            ",".join(str(v.valueReference) for v in outputs), str(len(outputs)), str(md.numberOfEventIndicators),
-            *sets]
+            ",".join(str(v.valueReference) for v in outputs), str(len(outputs)),
+            str(md.numberOfEventIndicators), *sets]
     out = subprocess.run(args, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stdout + out.stderr
     assert "runtime error" not in out.stderr and "AddressSanitizer" not in out.stderr
