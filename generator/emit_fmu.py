@@ -32,6 +32,7 @@ from slosh.generator.paths import generated_dir
 
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror"]
 PLATFORM = "linux64"
+PLATFORM3 = "x86_64-linux"  # FMI 3.0's platform tuple
 
 SUPPRESS_TIME_CONSTANT = 0.2  # s: envelope time constant of the built-in slosh suppression
 CS_STEP_DEFAULT = 1e-3  # s: Co-Simulation RK4 step (parameter cs_step)
@@ -408,22 +409,27 @@ def _write_zip(path: Path, entries: dict[str, bytes]) -> None:
 
 
 def build_fmu(model_dir: Path, out_path: Path | None = None, equations: bool = False,
-              hinge_torques: bool = False) -> Path:
+              hinge_torques: bool = False, fmi_version: int = 2) -> Path:
     """Build the FMI 2.0 FMU (ME + CS) of a generated model; default <model_dir>/<name>.fmu.
     The whole vehicle (the generated plant, generator/fmu_plant.py; `hinge_torques`: with the
-    expert inputs tau_y/z_ext_<mode>), or with `equations` the bare equations of motion (mass
-    properties as inputs)."""
+    expert inputs tau_y/z_ext_<mode>; `fmi_version` 3: an FMI 3.0 FMU, default file
+    <name>_fmi3.fmu), or with `equations` the bare equations of motion (mass properties as
+    inputs, FMI 2.0)."""
     model_dir = Path(model_dir)
+    if equations and fmi_version != 2:
+        raise FmuError("--equations exports FMI 2.0 only")
     if equations:
         name, sources, xml = render(model_dir)
     else:
         from slosh.generator.fmu_plant import PlantFmuError, render_plant
 
         try:
-            name, sources, xml = render_plant(model_dir, _UNITS, _BASE_ORDER, hinge_torques)
+            name, sources, xml = render_plant(model_dir, _UNITS, _BASE_ORDER, hinge_torques,
+                                              fmi_version)
         except PlantFmuError as err:
             raise FmuError(str(err)) from None
-    out_path = Path(out_path) if out_path is not None else model_dir / f"{name}.fmu"
+    default = f"{name}.fmu" if fmi_version == 2 else f"{name}_fmi3.fmu"
+    out_path = Path(out_path) if out_path is not None else model_dir / default
     out_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"fmu-{name}-") as tmp:
         src = Path(tmp) / "sources"
@@ -433,7 +439,8 @@ def build_fmu(model_dir: Path, out_path: Path | None = None, equations: bool = F
         so = Path(tmp) / f"{name}.so"
         _compile(src, name, so, sorted(f for f in sources if f.endswith(".c")))
         entries = {"modelDescription.xml": xml.encode()}
-        entries[f"binaries/{PLATFORM}/{name}.so"] = so.read_bytes()
+        entries[f"binaries/{PLATFORM if fmi_version == 2 else PLATFORM3}/{name}.so"] = \
+            so.read_bytes()
         for fname in sources:
             entries[f"sources/{fname}"] = (src / fname).read_bytes()
         _write_zip(out_path, entries)
@@ -460,6 +467,9 @@ def cli_fmu(argv: list[str] | None = None) -> int:
     parser.add_argument("--hinge-torques", action="store_true",
                         help="plant FMU: also export the external hinge torque inputs "
                         "tau_y/z_ext_<mode> (an outside slosh law; default: held at 0)")
+    parser.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                        help="FMI version of the plant FMU (default 2; 3: FMI 3.0, written "
+                        "to <model folder>/<name>_fmi3.fmu)")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
     if args.output is not None and len(args.vehicles) > 1:
@@ -475,7 +485,7 @@ def cli_fmu(argv: list[str] | None = None) -> int:
             folder = path if path.is_dir() else build(path, out_root, force=args.force,
                                                       progress=say).out_dir
             fmu = build_fmu(folder, args.output, equations=args.equations,
-                            hinge_torques=args.hinge_torques)
+                            hinge_torques=args.hinge_torques, fmi_version=args.fmi)
         except VehicleError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2

@@ -218,9 +218,12 @@ def _plant_facts(model_dir: Path) -> tuple[dict, dict, str, str]:
 
 
 def render_plant(model_dir: Path, units: dict, base_order: tuple,
-                 hinge_torques: bool = False) -> tuple[str, dict, str]:
+                 hinge_torques: bool = False, fmi_version: int = 2) -> tuple[str, dict, str]:
     """(name, {file in sources/: text}, modelDescription.xml) of the plant FMU.
-    hinge_torques: export the expert inputs tau_y/z_ext_<mode> (else held at 0)."""
+    hinge_torques: export the expert inputs tau_y/z_ext_<mode> (else held at 0);
+    fmi_version 2 or 3 (FMI 3.0: templates/fmi/plant_fmu3.c.j2 over the FMI 2.0 layer)."""
+    if fmi_version not in (2, 3):
+        raise PlantFmuError(f"FMI version {fmi_version}: expected 2 or 3")
     model_dir = Path(model_dir)
     man, plant, h_text, c_text = _plant_facts(model_dir)
     name = man["name"]
@@ -342,8 +345,16 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple,
             raise PlantFmuError(f"unit {un!r} has no base-unit definition")
         unit_defs.append({"name": un, "base": [(k, units[un][k]) for k in base_order
                                                if k in units[un]]})
-    outputs = [{"index": v["index"], "dependencies": v["dependencies"]}
+    def to_vr(deps: str | None) -> str | None:
+        return None if deps is None else " ".join(str(int(i) - 1) for i in deps.split())
+
+    outputs = [{"index": v["index"], "dependencies": v["dependencies"],
+                "dependencies_vr": to_vr(v["dependencies"])}
                for v in by_kind["z"] + by_kind["y"]]
+    indicators = [{"name": f"indicator_{t}", "vr": len(variables) + k,
+                   "description": f"event indicator of tank {t}: its {word[t]} mass while it "
+                   "drains (a zero crossing: it ran dry), else 1"}
+                  for k, t in enumerate(tanks)]
     initial_unknowns = [{"index": v["index"]} for v in variables
                         if v["causality"] in ("output", "local") and v["initial"] == "calculated"]
     type_code = {"Real": 0, "Integer": 1, "Boolean": 2}
@@ -366,17 +377,23 @@ def render_plant(model_dir: Path, units: dict, base_order: tuple,
         "z_nominal": [_r(_nominal(n)) for n in z],
         "source_files": ["fmu.c", f"{name}_plant.c", f"{name}_model.c"],
         "plant_sha256": plant.get("sha256", ""),
+        "fmi3": fmi_version == 3, "indicators": indicators,
     }
     model_c = (model_dir / f"{name}_model.c").read_text()
     model_h = (model_dir / f"{name}_model.h").read_text()
     ctx["guid"] = guid((c_text, h_text, model_c, model_h, json.dumps(ctx, sort_keys=True)))
     c_env, x_env = environment(False), environment(True)
+    layer, md = (("plant_fmu3.c.j2", "plant_modelDescription3.xml.j2") if fmi_version == 3
+                 else ("plant_fmu.c.j2", "plant_modelDescription.xml.j2"))
     sources = {
-        "fmu.c": c_env.get_template("plant_fmu.c.j2").render(**ctx),
+        "fmu.c": c_env.get_template(layer).render(**ctx),
         f"{name}_plant.c": c_text, f"{name}_plant.h": h_text,
         f"{name}_model.c": model_c, f"{name}_model.h": model_h,
     }
-    xml = x_env.get_template("plant_modelDescription.xml.j2").render(**ctx)
+    if fmi_version == 3:
+        sources["buildDescription.xml"] = x_env.get_template(
+            "plant_buildDescription3.xml.j2").render(**ctx)
+    xml = x_env.get_template(md).render(**ctx)
     return name, sources, xml
 
 
