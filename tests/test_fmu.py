@@ -232,6 +232,14 @@ def test_cli_builds_both_kinds(tmp_path):
                if v.causality == "input"] for p in (plant, eqs)}
     assert "suppress_fuel" in ins[plant] and "m_dry" not in ins[plant]
     assert "m_dry" in ins[eqs]  # the bare equations: mass properties are inputs
+    fmi3 = tmp_path / "plant3.fmu"
+    assert cli_fmu([str(folder), "-o", str(fmi3), "--quiet", "--fmi", "3"]) == 0
+    assert fmpy.read_model_description(str(fmi3)).fmiVersion == "3.0"
+    torques = tmp_path / "torques.fmu"
+    assert cli_fmu([str(folder), "-o", str(torques), "--quiet", "--hinge-torques"]) == 0
+    ins_t = [v.name for v in fmpy.read_model_description(str(torques)).modelVariables
+             if v.causality == "input"]
+    assert ins_t == ins[plant] + ["tau_y_ext_fuel_1", "tau_z_ext_fuel_1"]
     again = build_fmu(folder, tmp_path / "again.fmu")
     assert again.read_bytes() == plant.read_bytes()  # reproducible
 
@@ -331,6 +339,57 @@ def check_me_replay(fmu: Path, man: dict, duration: float) -> float:
 def test_model_exchange_replays_the_terminal_descent(alina):
     fmu, man = alina
     check_me_replay(fmu, man, 1.0)
+
+
+# --- FMI 3.0 ------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def alina3(tmp_path_factory) -> tuple[Path, dict]:
+    folder = copy_model(tmp_path_factory.mktemp("fmu3"), "alina_like")
+    return build_fmu(folder, fmi_version=3), json.loads((folder / "manifest.json").read_text())
+
+
+def test_fmi3_validates_and_replays_the_terminal_descent(alina3):
+    """The FMI 3.0 FMU (`--fmi 3`): FMPy's validator; Co-Simulation replays 5 s of the
+    descent against the runtime like the FMI 2.0 FMU (every state and model output at every
+    communication point, liquid masses, thrust, propellant used)."""
+    fmu, man = alina3
+    assert validate_fmu(str(fmu)) == []
+    md = fmpy.read_model_description(str(fmu))
+    assert md.fmiVersion == "3.0" and md.modelExchange and md.coSimulation
+    var = {v.name: v for v in md.modelVariables}
+    assert var["suppress_BOT1"].type == "Boolean" and var["chart_BOT1_1"].type == "Int32"
+    assert var["m_total"].type == "Float64" and var["time"].causality == "independent"
+    assert len(md.eventIndicators) == len(man["tanks"])
+    with zipfile.ZipFile(fmu) as zf:
+        assert "binaries/x86_64-linux/alina_like.so" in zf.namelist()
+        assert "sources/buildDescription.xml" in zf.namelist()
+    check_cs_replay(fmu, man, terminal_run(5.0))
+
+
+def test_fmi3_model_exchange_replays_the_terminal_descent(alina3):
+    """FMI 3.0 Model Exchange with CVode against the runtime's adaptive integrator, as the
+    FMI 2.0 FMU (1 s)."""
+    fmu, man = alina3
+    check_me_replay(fmu, man, 1.0)
+
+
+def test_fmi3_equals_fmi2_to_the_bit(alina, alina3):
+    """Both versions run one plant layer: the same run with a tank running dry gives every
+    output identical to the bit in both kinds."""
+    outs = ["m_total", "theta_y_BOT1_1", "dtheta_z_UFT1_2", "m_liq_UOT1", "thrust_total",
+            "flameout_main", "chart_BOT1_1", "suppressed_BOT1", "f_S_x"]
+    sig = np.array([(0.0, 1.0, 0.02, True), (0.6, 0.5, -0.02, False), (1.5, 0.5, -0.02, False)],
+                   dtype=[("time", float), ("throttle_main", float), ("tvc_y_main", float),
+                          ("suppress_BOT2", bool)])
+    for kind in ("CoSimulation", "ModelExchange"):
+        res = [fmpy.simulate_fmu(str(f), fmi_type=kind, stop_time=1.5, output_interval=0.05,
+                                 relative_tolerance=ME_RTOL, input=sig, output=outs,
+                                 start_values={"m0_liq_UOT1": 0.3, "g_N_x": -1.62})
+               for f in (alina[0], alina3[0])]
+        assert res[0]["m_liq_UOT1"][-1] == 0.0  # ran dry
+        assert len(res[0]) == len(res[1])
+        for n in ["time", *outs]:
+            assert np.array_equal(res[0][n], res[1][n]), (kind, n)
 
 
 @pytest.mark.slow
