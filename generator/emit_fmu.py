@@ -1,4 +1,5 @@
-"""Export a generated model as an FMI 2.0 FMU (Model Exchange and Co-Simulation in one).
+"""Export a generated model as an FMI 2.0 FMU (Model Exchange and Co-Simulation in one); the
+plant also as FMI 3.0 (`--fmi 3`, generator/fmu_plant.py).
 
     build_fmu(Path("generated/one_tank"))       # -> generated/one_tank/one_tank.fmu
     python -m generator fmu vehicles/X.yaml     # cli_fmu(): build the model if needed, then this
@@ -451,7 +452,7 @@ def cli_fmu(argv: list[str] | None = None) -> int:
     """`python -m generator fmu vehicles/X.yaml [...]`: build each model if needed, then its FMU."""
     parser = argparse.ArgumentParser(
         prog="python -m generator fmu",
-        description="Export generated vehicle models as FMI 2.0 FMUs (Model Exchange and "
+        description="Export generated vehicle models as FMI 2.0 (or 3.0) FMUs (Model Exchange and "
         "Co-Simulation in one file). See docs/fmu.md.")
     parser.add_argument("vehicles", nargs="+", type=Path,
                         help="vehicle files (YAML) or generated model folders")

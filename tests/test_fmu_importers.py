@@ -31,6 +31,11 @@ def outputs(md) -> list:
     return [v for v in md.modelVariables if v.causality == "output"]
 
 
+def kind(v) -> str:
+    """Real, Integer or Boolean (FMI 3.0's Float64 and Int32 as FMI 2.0's)."""
+    return {"Float64": "Real", "Int32": "Integer"}.get(v.type, v.type)
+
+
 def commands(md, k: int) -> dict[str, float | bool]:
     """Inputs held over communication step k (from t = k H): the first engine at full
     throttle, its TVC pulsed +-3 deg every 0.25 s (the pendula swing), the first law tank
@@ -166,12 +171,12 @@ def run_ecos(fmu: str) -> np.ndarray:
             def sample() -> np.ndarray:
                 get = {"Real": sim.get_real, "Integer": sim.get_integer,
                        "Boolean": sim.get_bool}
-                return np.array([float(get[v.type](f"plant::{v.name}")) for v in outs])
+                return np.array([float(get[kind(v)](f"plant::{v.name}")) for v in outs])
 
             rows = [sample()]
             for k in range(N_STEPS):
                 for n, x in commands(md, k).items():
-                    if var[n].type == "Boolean":
+                    if kind(var[n]) == "Boolean":
                         sim.set_bool(f"plant::{n}", bool(x))
                     else:
                         sim.set_real(f"plant::{n}", float(x))
@@ -195,6 +200,7 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
         shutil.copytree(ROOT / "generated" / name, root / name,
                         ignore=shutil.ignore_patterns("*.fmu"))
         out[name] = build_fmu(root / name)
+        out[f"{name}_fmi3"] = build_fmu(root / name, fmi_version=3)
     return out
 
 
@@ -207,13 +213,17 @@ def run_child(engine: str, fmu: Path, tmp: Path) -> np.ndarray:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+@pytest.mark.parametrize("engine", ["libcosim", "ecos", "ecos_fmi3"])
 @pytest.mark.parametrize("vehicle", VEHICLES)
 def test_engine_equals_fmpy_to_the_bit(fmus, tmp_path, engine, vehicle):
+    """ecos_fmi3: ecos running the FMI 3.0 FMU, against FMPy running the FMI 2.0 one (libcosim
+    0.0.6 does not load FMI 3.0 FMUs: the process dies with SIGSEGV)."""
     import fmpy
 
     fmu = fmus[vehicle]
     ref = run_child("fmpy", fmu, tmp_path)
+    if engine == "ecos_fmi3":
+        engine, fmu = "ecos", fmus[f"{vehicle}_fmi3"]
     got = run_child(engine, fmu, tmp_path)
     names = [v.name for v in outputs(fmpy.read_model_description(str(fmu)))]
     # the commands moved the pendula and burned propellant
