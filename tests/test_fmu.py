@@ -654,13 +654,14 @@ def _state_case(fmu: Path, kind: str) -> None:
 
     def run(f, t_end: float, throttle: float) -> np.ndarray:
         """Throttle set, then to t_end: CS in steps of 0.05 s; ME Euler at 1 ms"""
+        if kind == "ModelExchange":
+            f.enterEventMode()  # an input event: discrete inputs are set in event mode
         f.setReal([vr["throttle_main"], vr["tvc_y_main"]], [throttle, 0.02 * throttle])
         if kind == "CoSimulation":
             while f.t < t_end - 1e-9:
                 f.doStep(f.t, 0.05)
                 f.t = round(f.t + 0.05, 9)
         else:
-            f.enterEventMode()  # an input event
             f.ev = f.newDiscreteStates()
             f.enterContinuousTimeMode()
             f.getContinuousStates(f.z.ctypes.data_as(POINTER(c_double)), nz)
