@@ -438,6 +438,11 @@ def build_fmu(model_dir: Path, out_path: Path | None = None, equations: bool = F
         for fname, text in sources.items():
             (src / fname).write_text(text)
         so = Path(tmp) / f"{name}.so"
+        if fmi_version == 3:
+            missing = [h for h in ("fmi3Functions.h", "fmi3FunctionTypes.h",
+                                   "fmi3PlatformTypes.h") if not (fmi2_headers() / h).is_file()]
+            if missing:
+                raise FmuError(f"{fmi2_headers()}: no {', '.join(missing)} (FMI 3.0 headers)")
         _compile(src, name, so, sorted(f for f in sources if f.endswith(".c")))
         entries = {"modelDescription.xml": xml.encode()}
         entries[f"binaries/{PLATFORM if fmi_version == 2 else PLATFORM3}/{name}.so"] = \

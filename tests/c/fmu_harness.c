@@ -1,10 +1,12 @@
 /*
  * A plant FMU driven through its FMI 2.0 functions alone (compiled with its sources/, under
- * ASan/UBSan by tests/test_fmu.py): two Co-Simulation instances stepped together (identical to
- * the bit), one Model Exchange instance through its events with explicit Euler, bad calls
+ * ASan/UBSan by tests/test_fmu.py): outputs and derivatives read in Initialization Mode equal
+ * to the bit those after it; two Co-Simulation instances stepped together (identical to the
+ * bit), one Model Exchange instance through its events with explicit Euler, bad calls
  * rejected; FMU states (get, run on, set, run again: the same bits; serialized, deserialized
- * into the other instance: the same bits; bad serialized states and the other kind's refused). Usage: fmu_harness GUID NZ VR_U NU VR_Y,... NY NI [VR=VALUE ...] (inputs or parameters
- * set before initialization). Prints "ok" and exits 0, or names the failed check, exit 1.
+ * into the other instance: the same bits; bad serialized states and the other kind's
+ * refused). Usage: fmu_harness GUID NZ VR_U NU VR_Y,... NY NI [VR=VALUE ...] (VR_Y: the Real
+ * outputs; VR=VALUE: inputs or parameters set in Initialization Mode). Prints "ok" and exits 0, or names the failed check, exit 1.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -38,16 +40,35 @@ static int fail(const char *what)
 static fmi2ValueReference set_vr[MAXV];
 static double set_val[MAXV];
 static size_t n_set = 0;
-static int g_nz, g_ni;
+static int g_nz, g_ni, g_ny;
+static fmi2ValueReference g_vr_y[MAXV];
+static double g_y_init[MAXV], g_y_after[MAXV], g_dz_init[MAXV], g_dz_after[MAXV];
 
+/* Instantiate and initialize; the outputs (and ME derivatives) read in Initialization Mode,
+ * as libcosim's observers do, must equal those read after it to the bit. */
 static fmi2Component start(fmi2Type type, const char *guid, const fmi2CallbackFunctions *cb)
 {
+    const size_t ny = (size_t)g_ny, nz = (size_t)g_nz;
     fmi2Component c = fmi2Instantiate("harness", type, guid, "", cb, fmi2False, fmi2False);
     if (c == NULL) return NULL;
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) return NULL;
     if (fmi2EnterInitializationMode(c) != fmi2OK) return NULL;
     if (n_set && fmi2SetReal(c, set_vr, n_set, set_val) != fmi2OK) return NULL;
+    if (fmi2GetReal(c, g_vr_y, ny, g_y_init) != fmi2OK) return NULL;
+    if (type == fmi2ModelExchange && fmi2GetDerivatives(c, g_dz_init, nz) != fmi2OK) return NULL;
     if (fmi2ExitInitializationMode(c) != fmi2OK) return NULL;
+    if (fmi2GetReal(c, g_vr_y, ny, g_y_after) != fmi2OK) return NULL;
+    if (memcmp(g_y_init, g_y_after, sizeof(double) * ny) != 0) {
+        fail("outputs in Initialization Mode differ from those after it");
+        return NULL;
+    }
+    if (type == fmi2ModelExchange) {
+        if (fmi2GetDerivatives(c, g_dz_after, nz) != fmi2OK) return NULL;
+        if (memcmp(g_dz_init, g_dz_after, sizeof(double) * nz) != 0) {
+            fail("derivatives in Initialization Mode differ from those after it");
+            return NULL;
+        }
+    }
     return c;
 }
 
@@ -118,6 +139,7 @@ int main(int argc, char **argv)
         set_vr[n_set] = (fmi2ValueReference)strtoul(argv[i], NULL, 10);
         set_val[n_set++] = strtod(eq + 1, NULL);
     }
+    g_ny = ny;
     {   /* VR_Y: the Real outputs' value references, comma-separated */
         const char *p = argv[5];
         for (i = 0; i < ny; ++i) {
@@ -125,6 +147,7 @@ int main(int argc, char **argv)
             vr_y[i] = (fmi2ValueReference)strtoul(p, &end, 10);
             CHECK(end != p && (*end == ',' || (*end == '\0' && i == ny - 1)), "VR_Y list");
             p = end + (*end == ',');
+            g_vr_y[i] = vr_y[i];
         }
     }
 
