@@ -144,11 +144,15 @@ def start_values(man: dict, run: dict, mu: float = MU_MOON) -> dict[str, float]:
 
 
 def input_table(man: dict, ut: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The plant input vectors as FMPy's input table of the FMU's inputs (the hinge torques,
+    not exported, must be 0: the runtime's runs here have no outside slosh law)."""
     names = man["plant"]["inputs"]
-    sig = np.zeros(len(ut), dtype=[("time", float)] + [(n, float) for n in names])
+    fmu_in = [n for n in names if not n.startswith("tau_")]
+    assert not np.any(u[:, [names.index(n) for n in names if n.startswith("tau_")]])
+    sig = np.zeros(len(ut), dtype=[("time", float)] + [(n, float) for n in fmu_in])
     sig["time"] = ut
-    for i, n in enumerate(names):
-        sig[n] = u[:, i]
+    for n in fmu_in:
+        sig[n] = u[:, names.index(n)]
     return sig
 
 
@@ -198,7 +202,8 @@ def test_validates_and_declares_the_plant(alina):
     var = {v.name: v for v in md.modelVariables}
     pl = man["plant"]
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
-    assert inputs == pl["inputs"]  # commands, loads, gravity, hinge torques, in plant order
+    # commands, loads, gravity in plant order; the hinge torques only with --hinge-torques
+    assert inputs == [n for n in pl["inputs"] if not n.startswith("tau_")]
     assert var["throttle_main"].variability == "discrete" and var["g_N_x"].unit == "m/s2"
     assert var["tvc_y_main"].unit == "rad" and var["F_ext_S_x"].unit == "N"
     assert var["y_m_liq_BOT1"].unit == "kg" and var["mdot_BOT1"].unit == "kg/s"
@@ -227,6 +232,14 @@ def test_cli_builds_both_kinds(tmp_path):
                if v.causality == "input"] for p in (plant, eqs)}
     assert "suppress_fuel" in ins[plant] and "m_dry" not in ins[plant]
     assert "m_dry" in ins[eqs]  # the bare equations: mass properties are inputs
+    fmi3 = tmp_path / "plant3.fmu"
+    assert cli_fmu([str(folder), "-o", str(fmi3), "--quiet", "--fmi", "3"]) == 0
+    assert fmpy.read_model_description(str(fmi3)).fmiVersion == "3.0"
+    torques = tmp_path / "torques.fmu"
+    assert cli_fmu([str(folder), "-o", str(torques), "--quiet", "--hinge-torques"]) == 0
+    ins_t = [v.name for v in fmpy.read_model_description(str(torques)).modelVariables
+             if v.causality == "input"]
+    assert ins_t == ins[plant] + ["tau_y_ext_fuel_1", "tau_z_ext_fuel_1"]
     again = build_fmu(folder, tmp_path / "again.fmu")
     assert again.read_bytes() == plant.read_bytes()  # reproducible
 
@@ -270,7 +283,8 @@ def check_propellant(man: dict, run: dict, res) -> None:
             lo, hi = p.throttle_range
             levels = ([u[f"throttle_{p.name}"]] if p.kind == "engine"
                       else [u[f"level_{p.name}_{i + 1}"] for i in range(len(p.units))])
-            flow = sum(min(max(v, lo), hi) for v in levels if v > 0.0) * p.thrust / (p.isp * G0)
+            flow = sum(min(max(v, lo), hi) for v in levels
+                       if v > 0.0 and v >= 0.5 * lo) * p.thrust / (p.isp * G0)
             expected += flow * dt
     tanks = [f"m_liq_{t['name']}" for t in man["tanks"]]
     used = sum(res[n][0] - res[n][-1] for n in tanks)
@@ -325,6 +339,57 @@ def check_me_replay(fmu: Path, man: dict, duration: float) -> float:
 def test_model_exchange_replays_the_terminal_descent(alina):
     fmu, man = alina
     check_me_replay(fmu, man, 1.0)
+
+
+# --- FMI 3.0 ------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def alina3(tmp_path_factory) -> tuple[Path, dict]:
+    folder = copy_model(tmp_path_factory.mktemp("fmu3"), "alina_like")
+    return build_fmu(folder, fmi_version=3), json.loads((folder / "manifest.json").read_text())
+
+
+def test_fmi3_validates_and_replays_the_terminal_descent(alina3):
+    """The FMI 3.0 FMU (`--fmi 3`): FMPy's validator; Co-Simulation replays 5 s of the
+    descent against the runtime like the FMI 2.0 FMU (every state and model output at every
+    communication point, liquid masses, thrust, propellant used)."""
+    fmu, man = alina3
+    assert validate_fmu(str(fmu)) == []
+    md = fmpy.read_model_description(str(fmu))
+    assert md.fmiVersion == "3.0" and md.modelExchange and md.coSimulation
+    var = {v.name: v for v in md.modelVariables}
+    assert var["suppress_BOT1"].type == "Boolean" and var["chart_BOT1_1"].type == "Int32"
+    assert var["m_total"].type == "Float64" and var["time"].causality == "independent"
+    assert len(md.eventIndicators) == len(man["tanks"])
+    with zipfile.ZipFile(fmu) as zf:
+        assert "binaries/x86_64-linux/alina_like.so" in zf.namelist()
+        assert "sources/buildDescription.xml" in zf.namelist()
+    check_cs_replay(fmu, man, terminal_run(5.0))
+
+
+def test_fmi3_model_exchange_replays_the_terminal_descent(alina3):
+    """FMI 3.0 Model Exchange with CVode against the runtime's adaptive integrator, as the
+    FMI 2.0 FMU (1 s)."""
+    fmu, man = alina3
+    check_me_replay(fmu, man, 1.0)
+
+
+def test_fmi3_equals_fmi2_to_the_bit(alina, alina3):
+    """Both versions run one plant layer: the same run with a tank running dry gives every
+    output identical to the bit in both kinds."""
+    outs = ["m_total", "theta_y_BOT1_1", "dtheta_z_UFT1_2", "m_liq_UOT1", "thrust_total",
+            "flameout_main", "chart_BOT1_1", "suppressed_BOT1", "f_S_x"]
+    sig = np.array([(0.0, 1.0, 0.02, True), (0.6, 0.5, -0.02, False), (1.5, 0.5, -0.02, False)],
+                   dtype=[("time", float), ("throttle_main", float), ("tvc_y_main", float),
+                          ("suppress_BOT2", bool)])
+    for kind in ("CoSimulation", "ModelExchange"):
+        res = [fmpy.simulate_fmu(str(f), fmi_type=kind, stop_time=1.5, output_interval=0.05,
+                                 relative_tolerance=ME_RTOL, input=sig, output=outs,
+                                 start_values={"m0_liq_UOT1": 0.3, "g_N_x": -1.62})
+               for f in (alina[0], alina3[0])]
+        assert res[0]["m_liq_UOT1"][-1] == 0.0  # ran dry
+        assert len(res[0]) == len(res[1])
+        for n in ["time", *outs]:
+            assert np.array_equal(res[0][n], res[1][n]), (kind, n)
 
 
 @pytest.mark.slow
@@ -505,7 +570,7 @@ def bad_parameter_report(fmu_path: str) -> dict:
 
     s = new()
     case("negative_m0", s.setReal, [vr["m0_liq_BOT1"]], [-1.0])
-    case("flag_not_0_or_1", s.setReal, [vr["com_override_on_BOT1"]], [0.5])
+    case("flag_as_real", s.setReal, [vr["com_override_on_BOT1"]], [1.0])  # a Boolean
     case("nan_throttle", s.setReal, [vr["throttle_main"]], [float("nan")])
     case("set_output", s.setReal, [vr["thrust_total"]], [1.0])
     case("mass_state", s.setReal, [vr["m_liq_BOT1"]], [1.0])
@@ -522,7 +587,7 @@ def bad_parameter_report(fmu_path: str) -> dict:
     s.enterInitializationMode()
     s.exitInitializationMode()
     case("step_fixed_after_init", s.setReal, [vr["step"]], [0.02])
-    case("bad_tunable_setting", s.setReal, [vr["auto_BOT1"]], [0.5])
+    case("bad_tunable_setting", s.setInteger, [vr["damping_law"]], [2])
     case("good_tunable_setting", s.setReal, [vr["c_theta_BOT1_1"]], [0.1])
     case("step_after_good", s.doStep, 0.0, 0.05)
     s.terminate()
@@ -538,11 +603,11 @@ def test_bad_parameters_are_rejected_with_a_message(alina):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     rep = json.loads(proc.stdout.strip().splitlines()[-1])
-    expect = {"negative_m0": "m0_liq_BOT1", "flag_not_0_or_1": "com_override_on_BOT1",
+    expect = {"negative_m0": "m0_liq_BOT1", "flag_as_real": "com_override_on_BOT1 is Boolean",
               "nan_throttle": "throttle_main", "set_output": "thrust_total",
               "mass_state": "m0_liq_BOT1", "bad_setting_at_init": "angle_bound",
               "overfull_tank": "m_liq_BOT1", "step_fixed_after_init": "step",
-              "bad_tunable_setting": "auto_BOT1"}
+              "bad_tunable_setting": "damping_law"}
     for label, name in expect.items():
         assert rep[label]["failed"], label
         assert any(name in m for m in rep[label]["messages"]), (label, rep[label])
@@ -563,7 +628,8 @@ def _state_case(fmu: Path, kind: str) -> None:
 
     md = fmpy.read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    outs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    outs = [v.valueReference for v in md.modelVariables
+            if v.causality == "output" and v.type == "Real"]
     unzipped = fmpy.extract(str(fmu))
     cls = FMU2Slave if kind == "CoSimulation" else FMU2Model
     nz, ni = md.numberOfContinuousStates, md.numberOfEventIndicators
@@ -588,13 +654,14 @@ def _state_case(fmu: Path, kind: str) -> None:
 
     def run(f, t_end: float, throttle: float) -> np.ndarray:
         """Throttle set, then to t_end: CS in steps of 0.05 s; ME Euler at 1 ms"""
+        if kind == "ModelExchange":
+            f.enterEventMode()  # an input event: discrete inputs are set in event mode
         f.setReal([vr["throttle_main"], vr["tvc_y_main"]], [throttle, 0.02 * throttle])
         if kind == "CoSimulation":
             while f.t < t_end - 1e-9:
                 f.doStep(f.t, 0.05)
                 f.t = round(f.t + 0.05, 9)
         else:
-            f.enterEventMode()  # an input event
             f.ev = f.newDiscreteStates()
             f.enterContinuousTimeMode()
             f.getContinuousStates(f.z.ctypes.data_as(POINTER(c_double)), nz)
@@ -705,7 +772,7 @@ def test_fmi_layer_is_sanitizer_clean(tmp_path, name):
     inputs = [v for v in md.modelVariables if v.causality == "input"]
     outputs = [v for v in md.modelVariables if v.name == "m_total" or
                (v.causality == "output" and v.initial == "calculated" and "m_liq" not in v.name
-                and v.valueReference > var["cs_step"].valueReference)]
+                and v.valueReference > var["cs_step"].valueReference and v.type == "Real")]
     sets = []
     for v in inputs:  # a little of everything
         if v.name.startswith(("throttle_", "level_")):
@@ -727,8 +794,8 @@ def test_fmi_layer_is_sanitizer_clean(tmp_path, name):
     assert res.returncode == 0, res.stderr[-3000:]
     nz = md.numberOfContinuousStates
     args = [str(exe), md.guid, str(nz), str(inputs[0].valueReference), str(len(inputs)),
-            str(outputs[0].valueReference), str(len(outputs)), str(md.numberOfEventIndicators),
-            *sets]
+            ",".join(str(v.valueReference) for v in outputs), str(len(outputs)),
+            str(md.numberOfEventIndicators), *sets]
     out = subprocess.run(args, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stdout + out.stderr
     assert "runtime error" not in out.stderr and "AddressSanitizer" not in out.stderr

@@ -1,10 +1,12 @@
 /*
  * A plant FMU driven through its FMI 2.0 functions alone (compiled with its sources/, under
- * ASan/UBSan by tests/test_fmu.py): two Co-Simulation instances stepped together (identical to
- * the bit), one Model Exchange instance through its events with explicit Euler, bad calls
+ * ASan/UBSan by tests/test_fmu.py): outputs and derivatives read in Initialization Mode equal
+ * to the bit those after it; two Co-Simulation instances stepped together (identical to the
+ * bit), one Model Exchange instance through its events with explicit Euler, bad calls
  * rejected; FMU states (get, run on, set, run again: the same bits; serialized, deserialized
- * into the other instance: the same bits; bad serialized states and the other kind's refused). Usage: fmu_harness GUID NZ VR_U NU VR_Y NY NI [VR=VALUE ...] (inputs or parameters
- * set before initialization). Prints "ok" and exits 0, or names the failed check, exit 1.
+ * into the other instance: the same bits; bad serialized states and the other kind's
+ * refused). Usage: fmu_harness GUID NZ VR_U NU VR_Y,... NY NI [VR=VALUE ...] (VR_Y: the Real
+ * outputs; VR=VALUE: inputs or parameters set in Initialization Mode). Prints "ok" and exits 0, or names the failed check, exit 1.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -38,16 +40,35 @@ static int fail(const char *what)
 static fmi2ValueReference set_vr[MAXV];
 static double set_val[MAXV];
 static size_t n_set = 0;
-static int g_nz, g_ni;
+static int g_nz, g_ni, g_ny;
+static fmi2ValueReference g_vr_y[MAXV];
+static double g_y_init[MAXV], g_y_after[MAXV], g_dz_init[MAXV], g_dz_after[MAXV];
 
+/* Instantiate and initialize; the outputs (and ME derivatives) read in Initialization Mode,
+ * as libcosim's observers do, must equal those read after it to the bit. */
 static fmi2Component start(fmi2Type type, const char *guid, const fmi2CallbackFunctions *cb)
 {
+    const size_t ny = (size_t)g_ny, nz = (size_t)g_nz;
     fmi2Component c = fmi2Instantiate("harness", type, guid, "", cb, fmi2False, fmi2False);
     if (c == NULL) return NULL;
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) return NULL;
     if (fmi2EnterInitializationMode(c) != fmi2OK) return NULL;
     if (n_set && fmi2SetReal(c, set_vr, n_set, set_val) != fmi2OK) return NULL;
+    if (fmi2GetReal(c, g_vr_y, ny, g_y_init) != fmi2OK) return NULL;
+    if (type == fmi2ModelExchange && fmi2GetDerivatives(c, g_dz_init, nz) != fmi2OK) return NULL;
     if (fmi2ExitInitializationMode(c) != fmi2OK) return NULL;
+    if (fmi2GetReal(c, g_vr_y, ny, g_y_after) != fmi2OK) return NULL;
+    if (memcmp(g_y_init, g_y_after, sizeof(double) * ny) != 0) {
+        fail("outputs in Initialization Mode differ from those after it");
+        return NULL;
+    }
+    if (type == fmi2ModelExchange) {
+        if (fmi2GetDerivatives(c, g_dz_after, nz) != fmi2OK) return NULL;
+        if (memcmp(g_dz_init, g_dz_after, sizeof(double) * nz) != 0) {
+            fail("derivatives in Initialization Mode differ from those after it");
+            return NULL;
+        }
+    }
     return c;
 }
 
@@ -97,7 +118,7 @@ int main(int argc, char **argv)
     double ya[MAXV], yb[MAXV], yc[MAXV], z[MAXV], z_saved[MAXV], dz[MAXV], t = 0.0, t_saved;
     double t_b, nan_v = NAN;
     const char *guid;
-    int nz, nu, ny, ni, vr_u, vr_yy, i, k, errors;
+    int nz, nu, ny, ni, vr_u, i, k, errors;
     fmi2EventInfo ev, ev_saved;
     fmi2FMUstate st, st2, cs_state;
     fmi2Byte *bytes;
@@ -107,7 +128,6 @@ int main(int argc, char **argv)
     nz = atoi(argv[2]);
     vr_u = atoi(argv[3]);
     nu = atoi(argv[4]);
-    vr_yy = atoi(argv[5]);
     ny = atoi(argv[6]);
     ni = atoi(argv[7]);
     CHECK(nz > 0 && nz < MAXV && ny > 0 && ny < MAXV && nu > 0 && ni >= 0 && ni < 64, "sizes");
@@ -119,7 +139,17 @@ int main(int argc, char **argv)
         set_vr[n_set] = (fmi2ValueReference)strtoul(argv[i], NULL, 10);
         set_val[n_set++] = strtod(eq + 1, NULL);
     }
-    for (i = 0; i < ny; ++i) vr_y[i] = (fmi2ValueReference)(vr_yy + i);
+    g_ny = ny;
+    {   /* VR_Y: the Real outputs' value references, comma-separated */
+        const char *p = argv[5];
+        for (i = 0; i < ny; ++i) {
+            char *end;
+            vr_y[i] = (fmi2ValueReference)strtoul(p, &end, 10);
+            CHECK(end != p && (*end == ',' || (*end == '\0' && i == ny - 1)), "VR_Y list");
+            p = end + (*end == ',');
+            g_vr_y[i] = vr_y[i];
+        }
+    }
 
     /* two Co-Simulation instances, stepped in turn: the same outputs to the bit */
     a = start(fmi2CoSimulation, guid, &cb);
