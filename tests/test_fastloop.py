@@ -82,6 +82,7 @@ def assert_same(rp, rc) -> None:
     ("alina_like_coast", 6.0),  # the ALINA-like vehicle, correlation damping
     ("methalox_landing", 3.0),  # domed and common-bulkhead tanks, ring-baffle damping
     ("alina_descent", 3.0),  # PDI: the 20 Hz GNC plans and flies, moon gravity (environment)
+    ("callisto_rtls", 3.0),  # ascent in the atmosphere: gravity and aerodynamics (environment)
 ])
 def test_shipped_scenarios_agree(name, duration):
     def make():

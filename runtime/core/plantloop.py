@@ -79,6 +79,59 @@ def serial_blas() -> Iterator[None]:
             setter(value)
 
 
+# Built-in C environments (runtime/core/c/driver.c): kind -> (function, number of parameters).
+C_ENVIRONMENTS = {"point_mass": ("sl_env_point_mass", 4), "slender_aero": ("sl_env_slender_aero", 9)}
+# Built-in C stop conditions: kind -> (code in driver.c's builtin_stop, number of parameters).
+C_STOPS = {"sphere": (1, 1), "plane_descending": (2, 2)}
+
+
+def _declared(obj, attr: str, table: dict, name: str) -> tuple[str, np.ndarray] | None:
+    """(kind, parameters) of a Python hook's declared C form (attribute `attr`), checked."""
+    form = getattr(obj, attr, None)
+    if form is None:
+        return None
+    try:
+        kind, params = form
+        values = np.array(params, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ModelError(f"{name}: {attr} of {obj!r}: got {form!r}: expected (kind, "
+                         "[parameters])") from None
+    if kind not in table or values.size != table[kind][1] or not np.all(np.isfinite(values)):
+        raise ModelError(f"{name}: {attr} of {obj!r}: got {form!r}: expected one of "
+                         + ", ".join(f"({k!r}, {n} finite numbers)" for k, (_, n)
+                                     in table.items()))
+    return str(kind), np.ascontiguousarray(values)
+
+
+def c_environment(pl: Plant, env, name: str) -> tuple[int, np.ndarray] | None:
+    """(C function address, parameters) of an environment hook that declares its C form as
+    `env.c_environment = (kind, [parameters])` (C_ENVIRONMENTS), else None."""
+    form = _declared(env, "c_environment", C_ENVIRONMENTS, name)
+    if form is None:
+        return None
+    kind, params = form
+    fn = getattr(pl.lib, C_ENVIRONMENTS[kind][0])
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p]
+    fn.restype = ctypes.c_int
+    return ctypes.cast(fn, ctypes.c_void_p).value, params
+
+
+def c_stop(stop, name: str) -> tuple[int, np.ndarray] | None:
+    """(builtin_stop kind, parameters) of a stop condition declaring `stop.c_stop`, else None."""
+    form = _declared(stop, "c_stop", C_STOPS, name)
+    return None if form is None else (C_STOPS[form[0]][0], form[1])
+
+
+def _builtin_stop(kind: int, p: np.ndarray, t: float, x: np.ndarray) -> bool:
+    """driver.c's builtin_stop in Python (the initial check of a declared C stop)."""
+    if kind == 1:
+        return bool(math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) <= p[0])
+    q0, q1, q2, q3 = x[3:7] / math.sqrt(float(x[3:7] @ x[3:7]))
+    vx = ((1.0 - 2.0 * (q2 * q2 + q3 * q3)) * x[7] + 2.0 * (q1 * q2 - q0 * q3) * x[8]
+          + 2.0 * (q1 * q3 + q0 * q2) * x[9])
+    return bool(t > p[0] and x[0] <= p[1] and vx < 0.0)
+
+
 class PlantLoop:
     """Runs a prepared Simulation with the generated plant."""
 
@@ -94,7 +147,8 @@ class PlantLoop:
         lib = pl.lib
         lib.sl_run.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
                                ctypes.c_double, ctypes.c_int, ctypes.POINTER(ctypes.c_long),
-                               STOP_CB, *[ctypes.c_void_p] * 3, ctypes.c_int,
+                               STOP_CB, ctypes.c_int, ctypes.c_void_p,
+                               *[ctypes.c_void_p] * 3, ctypes.c_int,
                                ctypes.POINTER(ctypes.c_int)]
         self.u = pl.u  # the plant's input buffer (apply_inputs)
         idx = pl.index
@@ -118,9 +172,14 @@ class PlantLoop:
         self._u_level = [(idx("u", f"level_{p.name}_1"), p.name, len(p.units)) for p in props
                          if p.kind != "engine"]
         self._u_ext = idx("u", "F_ext_S_x")
-        self._hooked = not all(hasattr(f, "constant_value")
-                               for f in (sc.force_S, sc.torque_S, sc.gravity_N)) \
-            or sim.environment is not None
+        # the environment in C when it declares its C form (and the signals are constant);
+        # otherwise all of Simulation.external in Python at every stage
+        constant = all(hasattr(f, "constant_value") for f in (sc.force_S, sc.torque_S,
+                                                                sc.gravity_N))
+        self._c_env = (c_environment(pl, sim.environment, m.name)
+                       if constant and sim.environment is not None else None)
+        self._hooked = not constant or (sim.environment is not None and self._c_env is None)
+        self._c_stop = c_stop(sc.stop, m.name) if sc.stop is not None else None
         self._error: BaseException | None = None
         self._ev = (np.zeros(EVENT_CAPACITY), np.zeros(EVENT_CAPACITY, dtype=np.int32),
                     np.zeros(EVENT_CAPACITY, dtype=np.int32))
@@ -188,6 +247,42 @@ class PlantLoop:
         """The hook: Simulation.external, all of it (the plant's own external inputs are 0)."""
         F, T, g = self.sim.external(t, x)
         return np.concatenate([F, T, g])
+
+    def _check_c_environment(self, t: float, x: np.ndarray) -> None:
+        """The declared C form must give what the Python environment gives, here at the
+        initial state and at a displaced and turned one: a user who edits a copy of the
+        Python function and keeps its declaration is told, not silently run on the old one."""
+        fn, params = self._c_env
+        call = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double,
+                                ctypes.c_void_p, ctypes.c_void_p)(fn)
+        rng = np.random.default_rng(0)
+        for dx in (np.zeros_like(x), np.r_[rng.normal(0.0, 10.0, 3), np.zeros(x.size - 3)]):
+            xs = np.ascontiguousarray(x + dx)
+            xs[7:13] += 0.1 * np.abs(xs[7:13]) + 0.01  # some speed and rate
+            ext = np.zeros(9)
+            rc = call(params.ctypes.data, t, xs.ctypes.data, ext.ctypes.data)
+            env = self.sim.environment(t, xs.copy())
+            want = np.concatenate([np.broadcast_to(np.asarray(env.get(k, 0.0), dtype=float),
+                                                   (3,)) for k in
+                                   ("force_S", "torque_S", "gravity_N")])
+            scale = np.maximum(np.abs(want), 1e-9 * max(float(np.max(np.abs(want))), 1e-300))
+            if rc != 0 or not np.all(np.abs(ext - want) <= 1e-9 * scale + 1e-12):
+                raise ModelError(
+                    f"{self.sim.model.name}: the environment's declared C form "
+                    f"{self.sim.environment.c_environment!r} gives {ext.tolist()} at t = {t:g} s,"
+                    f" its Python function {want.tolist()}: fix or remove c_environment")
+
+    def _check_c_stop(self, t: float, x: np.ndarray) -> None:
+        """The declared C stop condition against the Python one at the initial state."""
+        pl, m = self.plant, self.sim.model
+        y = pl.outputs()
+        want = bool(self.sim.sc.stop(t, x.copy(), y[: m.ny].copy(), m))
+        kind, p = self._c_stop
+        got = _builtin_stop(kind, p, t, x)
+        if got != want:
+            raise ModelError(f"{m.name}: the stop condition's declared C form "
+                             f"{self.sim.sc.stop.c_stop!r} gives {got} at the initial state, "
+                             f"its Python function {want}: fix or remove c_stop")
 
     def _restart_settings(self, t: float, s: np.ndarray, before: np.ndarray) -> bool:
         """Restart values of the windows ending now, for the tanks whose request falls."""
@@ -289,6 +384,13 @@ class PlantLoop:
         pl.set_params(sim.mci.p_nominal)
         if self._hooked:
             pl.set_hook(self._external)
+        elif self._c_env is not None:
+            self._check_c_environment(sc.t0, z0[: m.nx])
+            fn, params = self._c_env
+            pl.set_hook(None)
+            pl._fn("set_hook")(pl.ptr, fn, params.ctypes.data)
+        if self._c_stop is not None:
+            self._check_c_stop(sc.t0, z0[: m.nx])
         res = Results(m.name, m.states, m.outputs, extra_names=sim.extra_names())
         say = progress or (lambda frac: None)
         t, t_end = sc.t0, sc.t0 + sc.duration
@@ -303,7 +405,10 @@ class PlantLoop:
             self._gnc(t)
             next_gnc += 1.0 / sc.gnc_rate
         self._record(res)
-        stop_cb = STOP_CB(self._stop) if sc.stop is not None else STOP_CB()
+        stop_cb = (STOP_CB(self._stop) if sc.stop is not None and self._c_stop is None
+                   else STOP_CB())
+        stop_kind, stop_p = self._c_stop if self._c_stop is not None else (0, None)
+        stop_ptr = stop_p.ctypes.data if stop_p is not None else None
         edges = [e for e in self._edges if e > t]
         k_ptr, ev_t, ev_kind, ev_index, ev_cap, ev_n = self._run_args
         sl_run = pl.lib.sl_run
@@ -311,7 +416,8 @@ class PlantLoop:
         while True:
             t_break = min(next_gnc - gnc_tol, edges[0] if edges else math.inf)
             rc = self._check(sl_run(pl.ptr, t_end, sc.step, t_break, sc.sample_every, k_ptr,
-                                    stop_cb, ev_t, ev_kind, ev_index, ev_cap, ev_n))
+                                    stop_cb, stop_kind, stop_ptr, ev_t, ev_kind, ev_index,
+                                    ev_cap, ev_n))
             self._drain_events(res)
             t = pl.time()
             if rc & RECORD:

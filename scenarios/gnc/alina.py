@@ -52,12 +52,18 @@ def moon_gravity(model, spec, options: dict):
         r = x[0:3]
         return {"gravity_N": -mu * r / float(r @ r) ** 1.5}
 
+    # The same field in C (runtime/core/c/driver.c, sl_env_point_mass: mu, centre): the C
+    # loop then calls no Python at the integration stages. Checked against env at the start.
+    env.c_environment = ("point_mass", [mu, 0.0, 0.0, 0.0])
     return env
 
 
 def touchdown(t: float, x: np.ndarray, y: np.ndarray, model) -> bool:
     """The F_S origin (engine end of the lander) reaches the mean surface."""
     return float(np.linalg.norm(x[0:3])) <= R_MOON
+
+
+touchdown.c_stop = ("sphere", [R_MOON])  # the same test in C, after every step (driver.c)
 
 
 # ------------------------------------------------------------------------------------------

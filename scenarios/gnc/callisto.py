@@ -111,12 +111,20 @@ def environment(model, spec, options: dict):
         f, tq = aero.force_torque(atmosphere(float(x[0])), x[7:10], x[10:13])
         return {"gravity_N": g, "force_S": f, "torque_S": tq}
 
+    # The same model in C (runtime/core/c/driver.c, sl_env_slender_aero): the C loop then
+    # calls no Python at the integration stages. Checked against env at the start of a run.
+    env.c_environment = ("slender_aero", [MU_EARTH, R_EARTH, float(use_aero), aero.cda_nose,
+                                          aero.cda_base, aero.cna_nose, aero.cna_base,
+                                          aero.xcp_nose, aero.xcp_base])
     return env
 
 
 def touchdown(t: float, x: np.ndarray, y: np.ndarray, model) -> bool:
     """Stop: the base reaches the pad altitude while descending (after lift-off)."""
     return t > 5.0 and x[0] <= 0.0 and _v_N(x)[0] < 0.0
+
+
+touchdown.c_stop = ("plane_descending", [5.0, 0.0])  # the same test in C (driver.c)
 
 
 # ------------------------------------------------------------------------------------------
