@@ -80,7 +80,8 @@ def serial_blas() -> Iterator[None]:
 
 
 # Built-in C environments (runtime/core/c/driver.c): kind -> (function, number of parameters).
-C_ENVIRONMENTS = {"point_mass": ("sl_env_point_mass", 4), "slender_aero": ("sl_env_slender_aero", 9)}
+C_ENVIRONMENTS = {"point_mass": ("sl_env_point_mass", 4),
+                  "slender_aero": ("sl_env_slender_aero", 9)}
 # Built-in C stop conditions: kind -> (code in driver.c's builtin_stop, number of parameters).
 C_STOPS = {"sphere": (1, 1), "plane_descending": (2, 2)}
 

@@ -24,6 +24,7 @@ x_S along the main-engine thrust. The design is described in docs/case-studies.m
 
 from __future__ import annotations
 
+import bisect
 import hashlib
 import math
 from dataclasses import dataclass
@@ -86,16 +87,29 @@ class Plan:
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Reference position, velocity and thrust acceleration at time t; after the planned
         touchdown: straight down at the touchdown speed, thrust balancing gravity."""
-        if t >= self.t[-1]:
-            up = self.site / np.linalg.norm(self.site)
-            dt = t - self.t[-1]
-            g = MU_MOON / float(self.site @ self.site)
-            return self.r[-1] - self.v_touch * up * dt, -self.v_touch * up, g * up
-        k = int(np.searchsorted(self.t, t, side="right")) - 1
-        k = min(max(k, 0), self.t.size - 2)
-        w = (t - self.t[k]) / (self.t[k + 1] - self.t[k])
-        lerp = lambda a: (1.0 - w) * a[k] + w * a[k + 1]  # noqa: E731
-        return lerp(self.r), lerp(self.v), lerp(self.a)
+        return tuple(np.array(v) for v in self.at_floats(t))
+
+    def at_floats(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """`at` as three lists of 3 floats: the GNC's per-update path (numpy costs more than
+        the arithmetic on vectors this small); the plan's rows as lists, made once."""
+        rows = self.__dict__.get("_rows")
+        if rows is None:
+            rows = self.__dict__["_rows"] = (self.t.tolist(), self.r.tolist(), self.v.tolist(),
+                                             self.a.tolist(), self.site.tolist())
+        ts, rs, vs, accs, site = rows
+        if t >= ts[-1]:
+            n = math.sqrt(site[0] * site[0] + site[1] * site[1] + site[2] * site[2])
+            up = [c / n for c in site]
+            dt = t - ts[-1]
+            g = MU_MOON / (site[0] * site[0] + site[1] * site[1] + site[2] * site[2])
+            vt = self.v_touch
+            return ([rs[-1][i] - vt * up[i] * dt for i in range(3)], [-vt * c for c in up],
+                    [g * c for c in up])
+        k = bisect.bisect_right(ts, t) - 1
+        k = min(max(k, 0), len(ts) - 2)
+        w = (t - ts[k]) / (ts[k + 1] - ts[k])
+        return tuple([(1.0 - w) * a[k][i] + w * a[k + 1][i] for i in range(3)]
+                     for a in (rs, vs, accs))
 
 
 def plan_descent(r0, v0, m0: float, thrust: float, isp: float, *, throttle: float = 0.92,
@@ -372,12 +386,27 @@ class DescentGNC:
         self._t_last: float | None = None  # GNC period from successive calls (rate limits)
         self.plan: Plan | None = None
         self.t0 = 0.0  # simulation time of the plan's start [s]
-        self.tvc = np.zeros(2)
+        self.tvc = [0.0, 0.0]  # gimbal angles held [rad]
         self.throttle = float(self.opt.get("throttle", PLAN_DEFAULTS["throttle"]))
         self.rng = np.random.default_rng(int(self.opt.get("seed", 0)))
         self.log: list[tuple] = []  # (t, |r - r_ref| [m], throttle, tvc_y, tvc_z [rad])
         i = model.index
         self._iy = {k: i("y", k) for k in ("m_total", "com_S_x", "com_S_y", "com_S_z")}
+        # what every update uses, as plain floats (the per-update path does no numpy)
+        self._K_pos = np.asarray(self.gains["K_pos"], dtype=float).tolist()
+        self._K_att = np.asarray(self.gains["K_att"], dtype=float).tolist()
+        unit = self.engine.units[0]
+        self._unit_geometry = ([float(c) for c in unit.position],
+                               [float(c) for c in unit.direction])
+        self._rcs_geometry = ([([float(c) for c in u.position], [float(c) for c in u.direction])
+                               for u in self.rcs.units] if self.rcs is not None else [])
+        o = self.opt
+        self._sig_a = math.radians(float(o.get("attitude_noise_deg", 0.0)))
+        self._sig_w = math.radians(float(o.get("rate_noise_deg_s", 0.0)))
+        self._throttle_rate = float(o.get("throttle_rate", 0.5))
+        self._tvc_rate = math.radians(float(o.get("tvc_rate_deg_s", 10.0)))
+        self._rcs_min_on = float(o.get("rcs_min_on", 0.05))
+        self._normal: list[float] = []  # unit normal of the plan's plane (first update)
 
     # --- the pieces -------------------------------------------------------------------------
     def _make_plan(self, view) -> Plan:
@@ -400,89 +429,102 @@ class DescentGNC:
             _PLANS[key] = plan_descent(r, v, m, self.engine.thrust, self.engine.isp, **settings)
         return _PLANS[key]
 
-    def _attitude_reference(self, d: np.ndarray) -> np.ndarray:
-        """C_NS of the desired attitude: x_S along the thrust direction d, z_S as close as
-        possible to the orbit normal (the plan's plane), so roll stays put."""
-        n = cross3(self.plan.r[0], self.plan.v[0])
-        n /= np.linalg.norm(n)
-        y = cross3(n, d)
-        y /= np.linalg.norm(y)
-        return np.column_stack([d, y, cross3(d, y)])
+    def _attitude_reference(self, d: list[float]) -> list[list[float]]:
+        """C_NS of the desired attitude (rows): x_S along the thrust direction d, z_S as close
+        as possible to the orbit normal (the plan's plane), so roll stays put."""
+        n = self._normal
+        y = _unit(_cross(n, d))
+        z = _cross(d, y)
+        return [[d[i], y[i], z[i]] for i in range(3)]
 
-    def _tvc_for(self, torque: np.ndarray, level: float, com: np.ndarray) -> np.ndarray:
+    def _tvc_for(self, torque: list[float], level: float, com: list[float]) -> list[float]:
         """Gimbal angles (about y_S, z_S) whose engine torque about the CoM gives the demanded
         pitch and yaw torque (small-angle solve, exact lever arm)."""
-        unit = self.engine.units[0]
-        lever = np.asarray(unit.position) - com
-        f = level * self.engine.thrust * np.asarray(unit.direction)
-        base = cross3(lever, f)
-        # rotating f by a about y_S adds a (y x f), about z_S adds a (z x f)
-        jac = np.column_stack([cross3(lever, cross3([0.0, 1.0, 0.0], f)),
-                               cross3(lever, cross3([0.0, 0.0, 1.0], f))])
-        sol, *_ = np.linalg.lstsq(jac[1:, :], (torque - base)[1:], rcond=None)
-        return sol
+        pos, direction = self._unit_geometry
+        lever = [pos[i] - com[i] for i in range(3)]
+        f = [level * self.engine.thrust * c for c in direction]
+        base = _cross(lever, f)
+        # rotating f by a about y_S adds a (y x f), about z_S adds a (z x f): the 2 x 2 system
+        # of the pitch and yaw rows
+        jy = _cross(lever, [f[2], 0.0, -f[0]])  # lever x (e_y x f)
+        jz = _cross(lever, [-f[1], f[0], 0.0])  # lever x (e_z x f)
+        b1, b2 = torque[1] - base[1], torque[2] - base[2]
+        det = jy[1] * jz[2] - jz[1] * jy[2]
+        if det == 0.0:  # no thrust: no gimbal torque to solve for
+            sol, *_ = np.linalg.lstsq(np.array([[jy[1], jz[1]], [jy[2], jz[2]]]),
+                                      np.array([b1, b2]), rcond=None)
+            return [float(sol[0]), float(sol[1])]
+        return [(b1 * jz[2] - jz[1] * b2) / det, (jy[1] * b2 - b1 * jy[2]) / det]
 
     # --- one update -----------------------------------------------------------------------
     def __call__(self, t: float, view) -> dict:
+        # Plain float arithmetic on 3-vectors: numpy's per-call overhead is ~20x the work here
+        # (docs/scenario-file.md, "A fast GNC").
         if self.plan is None:
             self.plan = self._make_plan(view)
-        x, o = view.x, self.opt
-        r, q = x[0:3], x[3:7]
-        C = C_NS(q)
-        v = C @ x[7:10]
-        w = x[10:13].copy()
-        sig_a = math.radians(float(o.get("attitude_noise_deg", 0.0)))
-        sig_w = math.radians(float(o.get("rate_noise_deg_s", 0.0)))
-        if sig_a > 0.0:  # navigation error: a small random rotation of the estimate
-            e = self.rng.normal(0.0, sig_a, 3)
-            C = C @ (np.eye(3) + np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]]))
-        if sig_w > 0.0:
-            w = w + self.rng.normal(0.0, sig_w, 3)
-        m = float(view.y[self._iy["m_total"]])
-        com = np.array([view.y[self._iy[k]] for k in ("com_S_x", "com_S_y", "com_S_z")])
-        r_ref, v_ref, a_ref = self.plan.at(t - self.t0)
+            self._normal = _unit(_cross(self.plan.r[0].tolist(), self.plan.v[0].tolist()))
+        x = view.x[0:13].tolist()
+        r = x[0:3]
+        C = _dcm(x[3:7])
+        vs = x[7:10]
+        v = [C[i][0] * vs[0] + C[i][1] * vs[1] + C[i][2] * vs[2] for i in range(3)]
+        w = x[10:13]
+        if self._sig_a > 0.0:  # navigation error: a small random rotation of the estimate
+            e = self.rng.normal(0.0, self._sig_a, 3).tolist()
+            D = [[1.0, -e[2], e[1]], [e[2], 1.0, -e[0]], [-e[1], e[0], 1.0]]
+            C = [[C[i][0] * D[0][j] + C[i][1] * D[1][j] + C[i][2] * D[2][j] for j in range(3)]
+                 for i in range(3)]
+        if self._sig_w > 0.0:
+            noise = self.rng.normal(0.0, self._sig_w, 3).tolist()
+            w = [w[i] + noise[i] for i in range(3)]
+        yv = view.y
+        m = float(yv[self._iy["m_total"]])
+        com = [float(yv[self._iy[k]]) for k in ("com_S_x", "com_S_y", "com_S_z")]
+        r_ref, v_ref, a_ref = self.plan.at_floats(t - self.t0)
         # translation: LQR on position and velocity errors (N components; the design
         # model's velocity was in F_S at the identity attitude, the same numbers)
-        err = np.concatenate([r - r_ref, v - v_ref])
-        a_cmd = a_ref - self.gains["K_pos"] @ err
+        err = [r[i] - r_ref[i] for i in range(3)] + [v[i] - v_ref[i] for i in range(3)]
+        a_cmd = [a_ref[i] - _dot(self._K_pos[i], err) for i in range(3)]
         # throttle from the commanded specific force, rate-limited and within range
         lo, hi = self.engine.throttle_range
-        x_body = C[:, 0]
-        want = m * float(a_cmd @ x_body) / self.engine.thrust  # the part the engine can give now
+        want = m * (a_cmd[0] * C[0][0] + a_cmd[1] * C[1][0] + a_cmd[2] * C[2][0]) \
+            / self.engine.thrust  # the part the engine can give now
         dt = 0.05 if self._t_last is None else max(t - self._t_last, 1e-6)
         self._t_last = t
-        step = float(o.get("throttle_rate", 0.5)) * dt
-        self.throttle = float(np.clip(np.clip(want, lo, hi), self.throttle - step,
-                                      self.throttle + step))
+        step = self._throttle_rate * dt
+        self.throttle = _clip(_clip(want, lo, hi), self.throttle - step, self.throttle + step)
         # attitude: thrust axis along the commanded acceleration
-        d = a_cmd / np.linalg.norm(a_cmd)
+        d = _unit(a_cmd)
         C_des = self._attitude_reference(d)
-        C_err = C_des.T @ C  # body relative to desired
+        C_err = [[C_des[0][i] * C[0][j] + C_des[1][i] * C[1][j] + C_des[2][i] * C[2][j]
+                  for j in range(3)] for i in range(3)]  # C_des^T C: body relative to desired
         if self.lqg is not None and getattr(self, "_C_des", None) is not None:
             # the reference turned since the last update: the predicted error turns with it
             # (the estimator's model holds the reference fixed)
-            D = C_des.T @ self._C_des
+            D = np.array(C_des).T @ np.array(self._C_des)
             self._xp[0:3] += 0.5 * np.array([D[2, 1] - D[1, 2], D[0, 2] - D[2, 0],
                                              D[1, 0] - D[0, 1]])
         self._C_des = C_des
-        e = 0.5 * np.array([C_err[2, 1] - C_err[1, 2], C_err[0, 2] - C_err[2, 0],
-                            C_err[1, 0] - C_err[0, 1]])
+        e = [0.5 * (C_err[2][1] - C_err[1][2]), 0.5 * (C_err[0][2] - C_err[2][0]),
+             0.5 * (C_err[1][0] - C_err[0][1])]
         if self.lqg is None:
-            torque = -self.gains["K_att"] @ np.concatenate([e, w])
+            ew = e + w
+            torque = [-_dot(self._K_att[i], ew) for i in range(3)]
         else:
-            torque = self._lqg_torque(np.concatenate([e, w]), m)
+            torque = self._lqg_torque(np.array(e + w), m).tolist()
         tvc = self._tvc_for(torque, self.throttle, com)
         lim = self.engine.gimbal_max
-        slew = math.radians(float(o.get("tvc_rate_deg_s", 10.0))) * dt
-        self.tvc = np.clip(np.clip(tvc, -lim, lim), self.tvc - slew, self.tvc + slew)
+        slew = self._tvc_rate * dt
+        self.tvc = [_clip(_clip(tvc[k], -lim, lim), self.tvc[k] - slew, self.tvc[k] + slew)
+                    for k in (0, 1)]
         if self.lqg is not None:  # the estimator propagates the torque the TVC can give
-            self._lqg_propagate(torque, tvc, com)
+            self._lqg_propagate(np.array(torque), np.array(tvc), com)
         cmd = {"throttle": {self.engine.name: self.throttle},
-               "tvc": {self.engine.name: (float(self.tvc[0]), float(self.tvc[1]))}}
+               "tvc": {self.engine.name: (self.tvc[0], self.tvc[1])}}
         if self.rcs is not None:
-            cmd["thrusters"] = {self.rcs.name: self._rcs_roll(float(torque[0]), com)}
-        self.log.append((t, float(np.linalg.norm(r - r_ref)), self.throttle,
-                         float(self.tvc[0]), float(self.tvc[1]), float(np.linalg.norm(e))))
+            cmd["thrusters"] = {self.rcs.name: self._rcs_roll(torque[0], com)}
+        dr = [r[i] - r_ref[i] for i in range(3)]
+        self.log.append((t, _norm(dr), self.throttle, self.tvc[0], self.tvc[1], _norm(e)))
         return cmd
 
     def _lqg_torque(self, y: np.ndarray, m: float) -> np.ndarray:
@@ -514,17 +556,60 @@ class DescentGNC:
         return {"site_N": self.plan.site.tolist(), "plan_end_s": float(self.plan.t[-1]) +
                 self.t0, "max_position_error_m": float(max(err, default=0.0))}
 
-    def _rcs_roll(self, torque_x: float, com: np.ndarray) -> list[float]:
+    def _rcs_roll(self, torque_x: float, com: list[float]) -> list[float]:
         """On-time fractions of the thrusters whose torque about x_S has the demanded sign,
         sized by their combined roll torque; below the minimum on-time nothing fires."""
-        arms = np.array([cross3(np.asarray(u.position) - com,
-                                  self.rcs.thrust * np.asarray(u.direction))[0]
-                         for u in self.rcs.units])  # roll torque of each unit at full on [N m]
-        use = (np.sign(arms) == np.sign(torque_x)) & (np.abs(arms) > 1e-9)
-        cap = float(np.sum(np.abs(arms[use])))
+        thrust = self.rcs.thrust
+        # roll torque of each unit at full on [N m]: x component of (p - com) x (thrust d)
+        arms = [(p[1] - com[1]) * (thrust * d[2]) - (p[2] - com[2]) * (thrust * d[1])
+                for p, d in self._rcs_geometry]
+        sign = _sign(torque_x)
+        use = [_sign(a) == sign and abs(a) > 1e-9 for a in arms]
+        cap = 0.0
+        for a, ok in zip(arms, use, strict=True):
+            if ok:
+                cap += abs(a)
         duty = abs(torque_x) / cap if cap > 0.0 else 0.0
-        duty = 0.0 if duty < float(self.opt.get("rcs_min_on", 0.05)) else min(duty, 1.0)
+        duty = 0.0 if duty < self._rcs_min_on else min(duty, 1.0)
         return [duty if ok else 0.0 for ok in use]
+
+
+def _cross(a, b) -> list[float]:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _dot(a, b) -> float:
+    out = 0.0
+    for p, q in zip(a, b, strict=True):
+        out += p * q
+    return out
+
+
+def _norm(a) -> float:
+    return math.sqrt(_dot(a, a))
+
+
+def _unit(a) -> list[float]:
+    n = _norm(a)
+    return [c / n for c in a]
+
+
+def _clip(v: float, lo: float, hi: float) -> float:
+    """np.clip of one value: max with lo first, then min with hi."""
+    return min(max(v, lo), hi)
+
+
+def _sign(v: float) -> float:
+    return (v > 0.0) - (v < 0.0)
+
+
+def _dcm(q) -> list[list[float]]:
+    """C_NS of the scalar-first quaternion q_SN (normalised here), rows; frames.C_NS."""
+    n = _norm(q)
+    q0, q1, q2, q3 = (c / n for c in q)
+    return [[1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+            [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
+            [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]]
 
 
 def controller(model, spec, options: dict) -> DescentGNC:
