@@ -466,6 +466,30 @@ def _model(plan: Plan):
     return _MODELS[key]
 
 
+_SPECS: dict[str, Any] = {}  # vehicle document without `dry` -> its spec (a few, newest last)
+_SPECS_KEPT = 4
+
+
+def dispersed_vehicle(doc: dict[str, Any], path: Path):
+    """vehicle_from_document(doc, path), the tanks (their Ritz solves: ~0.1 s each) computed
+    once per process for documents that differ only in their `dry` block, the usual
+    dispersion of a campaign: that block is validated and read on its own (the same checks
+    and messages) and put into the spec of the rest."""
+    from dataclasses import replace
+
+    rest = {k: v for k, v in doc.items() if k != "dry"} if isinstance(doc, dict) else doc
+    key = json.dumps([str(path), rest], sort_keys=True, default=repr)
+    base = _SPECS.get(key)
+    if base is None:
+        spec = vehicle_from_document(doc, path)
+        _SPECS[key] = spec
+        while len(_SPECS) > _SPECS_KEPT:
+            del _SPECS[next(iter(_SPECS))]
+        return spec
+    dry = vehicle_from_document({"name": base.name, "dry": doc.get("dry")}, path).dry
+    return replace(base, dry=dry)
+
+
 def execute_run(plan: Plan, index: int) -> RunRecord:
     """Run `index` of the campaign. Anything the run raises is recorded, not propagated."""
     from slosh.runtime.core.scenario import check_against_model, scenario_from_document
@@ -480,7 +504,7 @@ def execute_run(plan: Plan, index: int) -> RunRecord:
     series = None
     try:
         sc = scenario_from_document(docs["scenario"], plan.scenario_path)
-        spec = vehicle_from_document(docs["vehicle"], plan.vehicle_path)
+        spec = dispersed_vehicle(docs["vehicle"], plan.vehicle_path)
         model = _model(plan)
         check_against_model(sc, model)
         sim = Simulation(sc, model, spec)

@@ -21,6 +21,7 @@ import math
 import os
 import time
 from collections.abc import Iterator
+from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
@@ -37,9 +38,16 @@ EVENT_CAPACITY = 256
 STOP_CB = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double)
 
 
+def plant_sha256(spec) -> str:
+    """The plant data hash of a vehicle (generator.plant.context_sha256), computed once per
+    vehicle without its dry block and liquid loads, which it does not depend on (0.1 s a
+    call: a campaign's runs differ in those; tests/test_campaign.py checks the independence)."""
+    return _plant_sha256(replace(spec, dry=None,
+                                 tanks=tuple(replace(t, liquid_mass=0.0) for t in spec.tanks)))
+
+
 @lru_cache(maxsize=16)
 def _plant_sha256(spec) -> str:
-    """The plant data hash of a vehicle (0.1 s; campaigns run many loads of one vehicle)."""
     return context_sha256(plant_context(spec))
 
 
@@ -142,7 +150,7 @@ class PlantLoop:
         if sc.integrator != "rk4":
             raise ModelError("engine 'c' integrates with fixed-step RK4 only")
         self.plant = pl = Plant(m)
-        if m.manifest["plant"]["sha256"] != _plant_sha256(sim.spec):
+        if m.manifest["plant"]["sha256"] != plant_sha256(sim.spec):
             raise ModelError(f"{m.name}: the vehicle's tables or propulsion differ from its "
                              "generated plant (regenerate it with `python -m generator build`)")
         lib = pl.lib
