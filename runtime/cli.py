@@ -143,7 +143,11 @@ def build_parser(prog: str = "python -m runtime",
     add_frequency_parser(sub)
     add_replay_parser(sub)
     b = sub.add_parser("bench", help="benchmarks with same-run baselines (make bench)")
-    b.set_defaults(func=lambda args: importlib.import_module("slosh.runtime.apps.bench").main())
+    b.add_argument("--quick", action="store_true",
+                   help="short versions of every figure (seconds; run by the test suite)")
+    b.add_argument("--out", type=Path, help="where the figures go (default results/bench.json)")
+    b.set_defaults(func=lambda args: importlib.import_module("slosh.runtime.apps.bench").main(
+        quick=args.quick, out=args.out))
     return parser
 
 

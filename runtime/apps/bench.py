@@ -159,10 +159,10 @@ int main(void) {{
         dt_base[k] = cpu_now() - t;
         for (i = 0; i < {nx}; ++i) x[i] = xn[i];
     }}
-    /* 600 s at 100 Hz through the API: commands at 20 Hz, outputs at 10 Hz */
+    /* api_steps steps at 100 Hz through the API (600 s): commands at 20 Hz, outputs 10 Hz */
     rc |= {name}_plant_init(&pl, 0.0, NULL, NULL);
     t0 = cpu_now();
-    for (k = 0; k < 60000 && rc >= 0; ++k) {{
+    for (k = 0; k < {api_steps} && rc >= 0; ++k) {{
         if (k % 5 == 0) {{
             command(&pl, u, k);
             rc = {name}_plant_set_inputs(&pl, u);
@@ -181,13 +181,15 @@ int main(void) {{
 """
 
 
-def plant_bench(model, n_steps: int = 100000) -> dict:
+def plant_bench(model, n_steps: int = 100000, api_steps: int = 60000) -> dict:
     """The generated plant from C (alina_like): median and worst CPU time of one step over
-    n_steps, next to the bare equations' RK4 step, and 600 s at 100 Hz through the API."""
+    n_steps, next to the bare equations' RK4 step, and api_steps steps at 100 Hz through the
+    API (60000: 600 s)."""
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "plant_bench.c"
         src.write_text(PLANT_HARNESS.format(name=model.name, NAME=model.name.upper(),
-                                            nx=model.nx, nu=model.nu, n_steps=n_steps))
+                                            nx=model.nx, nu=model.nu, n_steps=n_steps,
+                                            api_steps=api_steps))
         out = _compile_run([src, model.folder / f"{model.name}_plant.c",
                             model.folder / f"{model.name}_model.c"], model.folder,
                            Path(tmp) / "plant_bench", runs=1)
@@ -196,7 +198,8 @@ def plant_bench(model, n_steps: int = 100000) -> dict:
     med, worst, b_med, b_worst, total = (float(v) for v in out[:5])
     return {"step_median_us": med, "step_worst_us": worst, "baseline_equations_median_us": b_med,
             "baseline_equations_worst_us": b_worst, "ratio_median": _ratio(med, b_med),
-            "api_600s_at_100Hz_s": total, "steps": n_steps}
+            "api_600s_at_100Hz_s": total * 60000 / api_steps, "api_steps": api_steps,
+            "steps": n_steps}
 
 
 def _compile_run(sources: list[Path], include: Path, out: Path, runs: int = 3) -> list[str]:
@@ -344,12 +347,82 @@ def python_loop(seconds: float = 600.0, engine: str = "c") -> tuple[float, objec
 
     sim = Simulation(bench_scenario(seconds, engine))
     if engine == "c":  # compile (cached) outside the timing, as a user's second run
-        from slosh.runtime.core.fastloop import compile_loop
+        from slosh.runtime.core.plant import compile_plant
 
-        compile_loop(sim.model)
+        compile_plant(sim.model)
     t = time.perf_counter()
     res = sim.run()
     return time.perf_counter() - t, res
+
+
+SCENARIOS = Path("scenarios")
+
+
+def closed_loop(duration: float | None = None) -> dict:
+    """CPU seconds of one ALINA-like terminal descent (scenarios/alina_terminal.yaml, engine
+    "c": the 20 Hz Python GNC, Moon gravity and the touchdown test in C; to touchdown, or
+    `duration` seconds of it), the second of two runs (the first builds the GNC's design and
+    plan, as a campaign worker's first run). Baseline: the same steps without the GNC (the
+    plant and the C loop alone, throttle held): what the closed loop costs beyond its
+    physics is the ratio."""
+    from slosh.runtime.core.scenario import load_scenario
+    from slosh.runtime.core.simulate import Simulation
+
+    def run(gnc: bool, seconds: float | None):
+        sc = load_scenario(SCENARIOS / "alina_terminal.yaml")
+        if seconds is not None:
+            sc.duration = seconds
+        if not gnc:
+            sc.gnc, sc.stop, sc.throttle = None, None, {"main": 0.6}
+        sim = Simulation(sc)
+        t = time.process_time()
+        res = sim.run()
+        return time.process_time() - t, res
+
+    run(True, duration)
+    closed, res = run(True, duration)
+    flown = float(res.t[-1] - res.t[0])
+    open_loop, _ = run(False, flown)
+    return {"closed_loop_cpu_s": closed, "flight_s": flown, "stopped": res.info["stopped"],
+            "baseline_open_loop_cpu_s": open_loop, "ratio": _ratio(closed, open_loop)}
+
+
+def campaign_throughput(runs: int, workers: int, duration: float | None = None) -> dict:
+    """A cut of scenarios/campaign_alina_terminal.yaml (its dispersions; `runs` runs on
+    `workers` local processes; `duration`: each flight cut to that many seconds): wall time,
+    CPU seconds per run per core (wall x workers / runs: a worker's first run includes its
+    start-up, as in any campaign) and the 1000-run time on this machine's cores, extrapolated
+    from it. Baseline: the runs' own mean time inside their workers (what the campaign
+    machinery adds is the ratio)."""
+    from slosh.runtime.apps.campaign import load_campaign, run_campaign
+
+    plan = load_campaign(SCENARIOS / "campaign_alina_terminal.yaml")
+    plan.runs = runs
+    if duration is not None:
+        plan.docs["scenario"]["duration"] = duration
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        oc = run_campaign(plan, Path(tmp) / "campaign", workers=workers, progress=False,
+                          plots=False)
+        wall = time.perf_counter() - t
+    rows = oc.summary
+    per_core = wall * workers / runs
+    inside = rows["wall_s_total"] / max(rows["finished"], 1)
+    cores = min(workers, os.cpu_count() or 1)
+    return {"runs": runs, "workers": workers, "ok": rows["ok"], "wall_s": wall,
+            "s_per_run_per_core": per_core, "run_mean_s": inside,
+            "ratio": _ratio(per_core, inside),
+            "extrapolated_1000_runs_min": 1000 * per_core / cores / 60.0, "cores": cores,
+            "target_s_per_run_per_core": 1.2, "flight_cut_s": duration}
+
+
+def tables_bench(quick: bool) -> dict | None:
+    """runtime/apps/bench_tables.py's figures (tank tables), where that module exists."""
+    try:
+        from slosh.runtime.apps import bench_tables  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    return bench_tables.run(quick=quick)
 
 
 def scaling_vehicle(k: int) -> dict:
@@ -369,7 +442,54 @@ def _ratio(a: float, b: float) -> float:
     return a / b if b else float("nan")
 
 
-def main() -> int:
+def main(quick: bool = False, out: Path | None = None) -> int:
+    """All figures to results/bench.json (or `out`); quick: short versions of each (seconds,
+    for the test suite: the same code paths, noisier figures)."""
+    dest = out or results_dir("bench.json")
+    figures = quick_figures() if quick else full_figures()
+    print(f"wrote {write_json(dest, figures)}")
+    return 0
+
+
+def quick_figures() -> dict:
+    """The quick mode: xdot against CasADi's LDL of the same model, 60 s of RK4 loops, the
+    Python-driven loops (6 s and 0.6 s), 1e4 plant steps, 5 s of the closed loop, a 2-run
+    campaign of 5-s flights, the tables' quick figures."""
+    out: dict = {"quick": True, "machine": {"cpus": os.cpu_count(),
+                                            "load_avg": list(os.getloadavg())}}
+    m = load_model("alina_like", backend="casadi")
+    us, us_ldl = time_model_xdot(m, n=500, batches=5), time_casadi_ldl(m, n=500, batches=5)
+    out["xdot_us"] = {"ours": us, "baseline_casadi_ldl": us_ldl, "ratio": _ratio(us, us_ldl)}
+    print(f"xdot {us:.3f} us; baseline CasADi C + LDL of the same M, f {us_ldl:.3f} us; ratio "
+          f"{_ratio(us, us_ldl):.3f}", flush=True)
+    loop_c = c_rk4_loop(m, seconds=60.0)
+    fast, _ = python_loop(6.0, engine="c")
+    slow, _ = python_loop(0.6, engine="python")
+    out["integration"] = {"c_rk4_60s_s": loop_c, "python_driven_6s_s": fast,
+                          "python_driven_python_engine_6s_s": 10 * slow,
+                          "python_driven_ratio": _ratio(fast, 10 * slow)}
+    print(f"RK4 in C, 60 s: {loop_c:.3f} s; Python-driven 6 s: C loop {fast:.3f} s, Python "
+          f"loop {10 * slow:.3f} s (0.6 s x10); ratio {_ratio(fast, 10 * slow):.4f}", flush=True)
+    pb = plant_bench(load_model("alina_like", backend="c"), n_steps=10000, api_steps=6000)
+    out["plant"] = pb
+    print(f"plant step {pb['step_median_us']:.2f} us; bare RK4 step "
+          f"{pb['baseline_equations_median_us']:.2f} us; ratio {pb['ratio_median']:.2f}",
+          flush=True)
+    out["closed_loop"] = cl = closed_loop(5.0)
+    print(f"closed loop, 5 s of alina_terminal: {cl['closed_loop_cpu_s']:.3f} s CPU; baseline "
+          f"without the GNC {cl['baseline_open_loop_cpu_s']:.3f} s; ratio {cl['ratio']:.2f}",
+          flush=True)
+    out["campaign"] = cp = campaign_throughput(2, 1, duration=5.0)
+    print(f"campaign, 2 runs of 5 s: {cp['s_per_run_per_core']:.3f} s per run per core; "
+          f"baseline the runs' own time {cp['run_mean_s']:.3f} s; ratio {cp['ratio']:.2f}",
+          flush=True)
+    tables = tables_bench(quick=True)
+    if tables is not None:
+        out["tables"] = tables
+    return out
+
+
+def full_figures() -> dict:
     out: dict = {"machine": {"cpus": os.cpu_count(), "load_avg": list(os.getloadavg())}}
     vehicle = VEHICLES / "alina_like.yaml"
     with tempfile.TemporaryDirectory() as tmp_name:
@@ -476,9 +596,24 @@ def main() -> int:
                          f"{row['baseline_c_bytes'] / 1e3:7.1f} kB  "
                          f"{row['baseline_xdot_us']:7.3f} us")
             print(line, flush=True)
-    dest = write_json(results_dir("bench.json"), out)
-    print(f"wrote {dest}")
-    return 0
+
+    print("closed loop: scenarios/alina_terminal.yaml to touchdown (engine c) ...", flush=True)
+    out["closed_loop"] = cl = closed_loop()
+    print(f"  {cl['flight_s']:.1f} s of flight in {cl['closed_loop_cpu_s']:.3f} s CPU "
+          f"({cl['stopped']}); baseline the same steps without the GNC "
+          f"{cl['baseline_open_loop_cpu_s']:.3f} s; ratio {cl['ratio']:.2f}", flush=True)
+    workers = min(2, os.cpu_count() or 1)
+    print(f"campaign: 20 runs of campaign_alina_terminal.yaml, {workers} workers ...",
+          flush=True)
+    out["campaign"] = cp = campaign_throughput(20, workers)
+    print(f"  {cp['wall_s']:.1f} s: {cp['s_per_run_per_core']:.3f} s per run per core "
+          f"[target <= 1.2 s]; baseline the runs' own mean {cp['run_mean_s']:.3f} s; ratio "
+          f"{cp['ratio']:.2f}; 1000 runs on {cp['cores']} cores: "
+          f"~{cp['extrapolated_1000_runs_min']:.1f} min (extrapolated)", flush=True)
+    tables = tables_bench(quick=False)
+    if tables is not None:
+        out["tables"] = tables
+    return out
 
 
 if __name__ == "__main__":
