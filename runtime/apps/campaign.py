@@ -777,10 +777,14 @@ class Outcome:
 
 
 class _Progress:
+    """A tqdm bar on a terminal (rate and ETA), else a line per tenth of the runs with the
+    elapsed time and the ETA from this session's pace; the last line says 100 %."""
+
     def __init__(self, total: int, initial: int, enabled: bool):
         self.total, self.n, self.failed, self.enabled = total, initial, 0, enabled
+        self.initial, self.t0 = initial, time.perf_counter()
         self.bar = None
-        self.last = -1
+        self.last = 10 * initial // max(total, 1)
         if enabled and sys.stderr.isatty():
             from tqdm import tqdm
 
@@ -797,12 +801,26 @@ class _Progress:
             tenth = 10 * self.n // max(self.total, 1)
             if tenth != self.last:
                 self.last = tenth
-                print(f"campaign: {self.n}/{self.total} runs ({self.failed} failed)",
-                      file=sys.stderr, flush=True)
+                print(self.line(), file=sys.stderr, flush=True)
+
+    def line(self) -> str:
+        elapsed = time.perf_counter() - self.t0
+        done = self.n - self.initial
+        left = self.total - self.n
+        eta = f", ETA {_clock(elapsed / done * left)}" if done and left else ""
+        return (f"campaign: {self.n}/{self.total} runs ({100 * self.n // max(self.total, 1)} %, "
+                f"{self.failed} failed), {_clock(elapsed)} elapsed{eta}")
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _clock(seconds: float) -> str:
+    s = int(round(seconds))
+    if s >= 3600:
+        return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+    return f"{s // 60}:{s % 60:02d}"
 
 
 @dataclass

@@ -451,6 +451,7 @@ class PlantLoop:
                 if t >= next_gnc - gnc_tol:
                     self._gnc(t)
                     next_gnc += 1.0 / sc.gnc_rate
+        say(1.0)  # finished (a stop condition ends a run before its duration)
         y = pl.outputs()
         monitor = sim.laws.monitor
         for attr, key in (("max_psi", "max_psi"), ("t_max_psi", "t_max_psi"),

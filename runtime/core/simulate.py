@@ -259,6 +259,7 @@ class Simulation:
                 if res.t[-1] != t:
                     self._record(res, t, x, y, masses)
                 break
+        say(1.0)  # finished (a stop condition ends a run before its duration)
         res.events += [(t_, tank, what) for t_, tank, what in self.laws.events]
         res.events.sort(key=lambda e: e[0])
         res.info = self.info(wall, t, stopped, masses)
