@@ -416,3 +416,52 @@ def test_bad_campaign_file_from_the_command_line(tmp_path):
                                                                   PYTHONPATH=str(ROOT)))
     assert res.returncode == 2
     assert res.stderr == f"error: {path}: seed: got -3: expected an integer 0..{2**63 - 1}\n"
+
+
+# --- 6. a distributed campaign over TLS -----------------------------------------------------
+def _self_signed(folder: Path, name: str) -> tuple[Path, Path]:
+    """A self-signed certificate for 127.0.0.1 (its own authority) and its key, by openssl."""
+    cert, key = folder / f"{name}.pem", folder / f"{name}.key"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1",
+                    "-subj", f"/CN={name}", "-addext", "subjectAltName=IP:127.0.0.1",
+                    "-keyout", str(key), "-out", str(cert)], check=True, capture_output=True)
+    return cert, key
+
+
+def test_campaign_through_a_tls_scheduler_that_lets_no_one_else_in(tmp_path, capsys):
+    """A scheduler and worker on loopback that speak TLS only and require certificates signed
+    by the campaign's authority: the campaign with those certificates gives the serial
+    results; a client without certificates, one with a certificate of another authority and
+    a plain-TCP address with certificates are all refused, with one clear line."""
+    from distributed import Client, LocalCluster
+    from distributed.security import Security
+
+    from slosh.runtime.apps.campaign import TLS
+
+    cert, key = _self_signed(tmp_path, "campaign")
+    sec = Security(tls_ca_file=str(cert), tls_scheduler_cert=str(cert),
+                   tls_scheduler_key=str(key), tls_worker_cert=str(cert),
+                   tls_worker_key=str(key), tls_client_cert=str(cert), tls_client_key=str(key),
+                   require_encryption=True)
+    plan = load_campaign(write_campaign(tmp_path, runs=3))
+    serial = run_campaign(plan, tmp_path / "serial", progress=False, plots=False)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tls://",
+                      host="127.0.0.1", security=sec, dashboard_address=":0") as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tls://127.0.0.1:")
+        tls = run_campaign(plan, tmp_path / "tls", scheduler=address, progress=False,
+                           plots=False, tls=TLS(cert, cert, key))
+        assert sorted(tls.computed) == [0, 1, 2]
+        assert without_wall(table(tls.out)).equals(without_wall(table(serial.out)))
+        with pytest.raises(Exception):  # noqa: B017 - any refusal: TLS handshake, timeout
+            Client(address.replace("tls://", "tcp://"), timeout="3s")
+        other_cert, other_key = _self_signed(tmp_path, "intruder")
+        with pytest.raises(InputError, match="--scheduler.*accepts this client"):
+            run_campaign(plan, tmp_path / "intruder", scheduler=address, progress=False,
+                         plots=False, tls=TLS(other_cert, other_cert, other_key))
+        with pytest.raises(InputError, match="--tls-ca, --tls-cert and --tls-key"):
+            run_campaign(plan, tmp_path / "no_certs", scheduler=address, progress=False,
+                         plots=False)
+        with pytest.raises(InputError, match="a tls://host:port address"):
+            run_campaign(plan, tmp_path / "tcp", scheduler=address.replace("tls", "tcp"),
+                         progress=False, plots=False, tls=TLS(cert, cert, key))

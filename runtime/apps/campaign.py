@@ -1,7 +1,8 @@
 """Monte-Carlo campaigns: dispersed runs of one scenario, locally or on a Dask cluster.
 
     python -m runtime campaign scenarios/campaign_one_tank.yaml [--workers N]
-        [--scheduler ADDRESS] [--out DIR]
+        [--scheduler tls://HOST:PORT --tls-ca CA.pem --tls-cert CERT.pem --tls-key KEY.pem]
+        [--out DIR]
 
 A campaign file (docs/campaigns.md) names a base scenario, a number of runs, a seed and
 dispersions of vehicle or scenario values addressed by path (`vehicle.dry.mass`,
@@ -865,14 +866,57 @@ def _pool(plan: Plan, todo: list[int], workers: int):
                 fut.cancel()
 
 
-def _dask(plan: Plan, todo: list[int], address: str):
-    from distributed import Client, as_completed
+@dataclass(frozen=True)
+class TLS:
+    """Certificates of a TLS connection to a Dask scheduler (PEM files): the certificate
+    authority that signed the scheduler's and workers' certificates, and this client's own
+    certificate and key, which the scheduler checks in turn (mutual TLS)."""
 
+    ca: Path
+    cert: Path
+    key: Path
+
+    def security(self):
+        from distributed.security import Security
+
+        for option, path in (("--tls-ca", self.ca), ("--tls-cert", self.cert),
+                             ("--tls-key", self.key)):
+            if not Path(path).is_file():
+                raise InputError("(command line)", option, show(str(path)),
+                                 "an existing PEM file")
+        return Security(tls_ca_file=str(self.ca), tls_client_cert=str(self.cert),
+                        tls_client_key=str(self.key), require_encryption=True)
+
+
+def _connect(address: str, tls: TLS | None):
+    """A distributed Client: over TLS with the given certificates (a tls:// address), or over
+    plain TCP with a warning (anyone who reaches such a scheduler runs code on its workers)."""
+    from distributed import Client
+
+    scheme = address.split("://", 1)[0] if "://" in address else "tcp"
+    if tls is not None and scheme != "tls":
+        raise InputError("(command line)", "--scheduler", show(address),
+                         "a tls://host:port address (TLS certificates were given)")
+    if tls is None and scheme == "tls":
+        raise InputError("(command line)", "--scheduler", show(address),
+                         "--tls-ca, --tls-cert and --tls-key with a tls:// address")
+    security = tls.security() if tls is not None else None
+    if tls is None:
+        print(f"campaign: {address} is plain TCP: neither encrypted nor authenticated, so "
+              "anyone who reaches the scheduler can run code on its workers; use tls:// with "
+              "--tls-ca/--tls-cert/--tls-key (docs/campaigns.md)", file=sys.stderr)
     try:
-        client = Client(address, timeout="20s")
+        return Client(address, timeout="20s", security=security)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError("(command line)", "--scheduler", show(address),
-                         f"the address of a running Dask scheduler ({exc})") from None
+                         f"the address of a running Dask scheduler that accepts this "
+                         f"client ({type(exc).__name__}: {exc})") from None
+
+
+def _dask(plan: Plan, todo: list[int], address: str, tls: TLS | None = None):
+    from distributed import as_completed
+
+    client = _connect(address, tls)
     try:
         [shared] = client.scatter([plan], broadcast=True)
         futures = {client.submit(execute_run, shared, i, pure=False): i for i in todo}
@@ -887,8 +931,9 @@ def _dask(plan: Plan, todo: list[int], address: str):
 
 def run_campaign(campaign: str | Path | Plan, out: str | Path | None = None, workers: int = 1,
                  scheduler: str | None = None, progress: bool = True,
-                 plots: bool = True) -> Outcome:
-    """Run (or resume) a campaign; finished runs in `out` are kept, the others computed."""
+                 plots: bool = True, tls: TLS | None = None) -> Outcome:
+    """Run (or resume) a campaign; finished runs in `out` are kept, the others computed.
+    scheduler: a Dask scheduler's address instead of local workers, tls:// with `tls`."""
     plan = campaign if isinstance(campaign, Plan) else load_campaign(campaign)
     if out is not None:
         out_dir = Path(out)
@@ -902,7 +947,7 @@ def run_campaign(campaign: str | Path | Plan, out: str | Path | None = None, wor
     bar = _Progress(plan.runs, plan.runs - len(todo), progress)
     computed: list[int] = []
     if scheduler:
-        source = _dask(plan, todo, scheduler)
+        source = _dask(plan, todo, scheduler, tls)
     elif workers > 1 and len(todo) > 1:
         source = _pool(plan, todo, workers)
     else:
@@ -952,7 +997,13 @@ def add_campaign_parser(sub) -> None:
     c.add_argument("--workers", type=_positive_int, default=1,
                    help="local worker processes (default 1: in this process)")
     c.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. "
-                   "tcp://host:8786 (workers must see this checkout at the same path)")
+                   "tls://host:8786 with the three --tls options (tcp:// is unencrypted "
+                   "and unauthenticated); its workers need slosh and the scenario's files "
+                   "at the same paths")
+    c.add_argument("--tls-ca", type=Path, help="PEM file of the certificate authority of the "
+                   "scheduler's and workers' certificates")
+    c.add_argument("--tls-cert", type=Path, help="PEM file of this client's certificate")
+    c.add_argument("--tls-key", type=Path, help="PEM file of this client's private key")
     c.add_argument("--out", type=Path, help="output folder (default: the campaign's output, "
                    "or results/<campaign stem>)")
     c.add_argument("--no-plots", action="store_true", help="skip the plots")
@@ -966,8 +1017,13 @@ def cmd_campaign(args) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     wall = time.perf_counter()
     try:
+        given = [a for a in (args.tls_ca, args.tls_cert, args.tls_key) if a is not None]
+        if given and len(given) != 3:
+            raise InputError("(command line)", "--tls-ca/--tls-cert/--tls-key",
+                             show([str(a) for a in given]), "all three files, or none")
+        tls = TLS(args.tls_ca, args.tls_cert, args.tls_key) if given else None
         oc = run_campaign(args.campaign, args.out, args.workers, args.scheduler,
-                          progress=True, plots=not args.no_plots)
+                          progress=True, plots=not args.no_plots, tls=tls)
     except KeyboardInterrupt:
         print("\ninterrupted: finished runs are kept; run the same command again to resume",
               file=sys.stderr)
