@@ -13,7 +13,9 @@ conditions called back from C.
 
 from __future__ import annotations
 
+import importlib
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -82,7 +84,6 @@ def assert_same(rp, rc) -> None:
     ("alina_like_coast", 6.0),  # the ALINA-like vehicle, correlation damping
     ("methalox_landing", 3.0),  # domed and common-bulkhead tanks, ring-baffle damping
     ("alina_descent", 3.0),  # PDI: the 20 Hz GNC plans and flies, moon gravity (environment)
-    ("callisto_rtls", 3.0),  # ascent in the atmosphere: gravity and aerodynamics (environment)
 ])
 def test_shipped_scenarios_agree(name, duration):
     def make():
@@ -201,6 +202,106 @@ def test_callisto_flight_agrees():
         return sc
 
     assert_same(*run_both(make))
+
+
+def _gnc(name: str):
+    """The shipped GNC module `gnc.<name>` as the scenario files import it (their folder)."""
+    if str(SCENARIOS) not in sys.path:
+        sys.path.insert(0, str(SCENARIOS))
+    return importlib.import_module(f"gnc.{name}")
+
+
+def test_shipped_environments_and_stops_run_in_c():
+    """The shipped scenarios' environments and stop conditions declare their C forms: the C
+    loop calls no Python at the integration stages or after the steps."""
+    from slosh.runtime.core.plantloop import PlantLoop
+
+    for name in ("alina_terminal", "alina_descent", "callisto_rtls"):
+        loop = PlantLoop(Simulation(load_scenario(SCENARIOS / f"{name}.yaml")))
+        assert not loop._hooked and loop._c_env is not None and loop._c_stop is not None, name
+
+
+def test_touchdown_in_c_agrees():
+    """ALINA terminal descent started 3 m above the surface: the touchdown test in C (driver.c,
+    kind "sphere") stops the C loop at the step where the Python one stops, and the Python
+    stop function is called only once, for the initial check."""
+    alina = _gnc("alina")
+    calls = []
+
+    def touchdown(t, x, y, model):
+        calls.append(t)
+        return alina.touchdown(t, x, y, model)
+
+    touchdown.c_stop = alina.touchdown.c_stop
+
+    def make():
+        sc = load_scenario(SCENARIOS / "alina_terminal.yaml")
+        sc.duration, sc.sample_every, sc.stop = 2.0, 1, touchdown
+        r = np.array([sc.initial[f"r_SN_N_{c}"] for c in "xyz"])
+        r *= (alina.R_MOON + 3.0) / np.linalg.norm(r)
+        sc.initial.update({f"r_SN_N_{c}": float(v) for c, v in zip("xyz", r, strict=True)})
+        return sc
+
+    calls.clear()
+    sc = make()
+    sc.engine = "python"
+    rp = Simulation(sc).run()
+    n_python = len(calls)
+    calls.clear()
+    sc = make()
+    sc.engine = "c"
+    rc = Simulation(sc).run()
+    assert_same(rp, rc)
+    assert rc.info["stopped"].startswith("stop condition") and 0.05 < rc.t[-1] - rc.t[0] < 1.0
+    assert n_python > 5 and len(calls) == 1
+
+
+@pytest.mark.parametrize("form, message", [
+    (("point_mass", [4.9048695e12 * 1.001, 0.0, 0.0, 0.0]), "declared C form"),
+    (("point_mass", [1.0, 2.0]), "expected one of"),
+    (("no_such_model", [1.0]), "expected one of"),
+])
+def test_a_wrong_c_environment_is_refused(form, message):
+    """A declared C form that does not match its Python function (a user's edited copy), or
+    is malformed, stops the run with a clear message instead of flying the wrong model."""
+    from slosh.runtime.core.model import ModelError
+
+    alina = _gnc("alina")
+
+    sc = load_scenario(SCENARIOS / "alina_terminal.yaml")
+    sc.duration, sc.engine = 0.1, "c"
+
+    def env(model, spec, options):
+        f = alina.moon_gravity(model, spec, options)
+        f.c_environment = form
+        return f
+
+    sc.environment = env
+    with pytest.raises(ModelError, match=message):
+        Simulation(sc).run()
+
+
+def test_builtin_stops_match_the_shipped_python_ones():
+    """plantloop._builtin_stop (the Python mirror of driver.c's builtin_stop) against the
+    shipped stop functions, on states on both sides of their surfaces."""
+    from slosh.runtime.core.plantloop import C_STOPS, _builtin_stop
+
+    alina, callisto = _gnc("alina"), _gnc("callisto")
+
+    rng = np.random.default_rng(1)
+    seen = set()
+    for _ in range(400):
+        x = rng.normal(size=30)
+        x[3:7] /= np.linalg.norm(x[3:7])
+        t = float(rng.uniform(0.0, 10.0))
+        xa = x.copy()
+        xa[0:3] *= (alina.R_MOON + rng.normal(0.0, 5.0)) / np.linalg.norm(xa[0:3])
+        for fn, xs in ((alina.touchdown, xa), (callisto.touchdown, x)):
+            kind, n = C_STOPS[fn.c_stop[0]]
+            want = fn(t, xs, None, None)
+            assert _builtin_stop(kind, np.array(fn.c_stop[1], dtype=float), t, xs) == want
+            seen.add((fn.__module__, want))
+    assert len(seen) == 4  # both outcomes of both
 
 
 def test_callback_exception_propagates():

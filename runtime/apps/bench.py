@@ -368,6 +368,17 @@ def closed_loop(duration: float | None = None) -> dict:
     from slosh.runtime.core.scenario import load_scenario
     from slosh.runtime.core.simulate import Simulation
 
+    gnc_cpu = [0.0, 0]
+
+    def timed(controller):
+        def call(t, view):
+            t0 = time.process_time()
+            out = controller(t, view)
+            gnc_cpu[0] += time.process_time() - t0
+            gnc_cpu[1] += 1
+            return out
+        return call
+
     def run(gnc: bool, seconds: float | None):
         sc = load_scenario(SCENARIOS / "alina_terminal.yaml")
         if seconds is not None:
@@ -375,16 +386,24 @@ def closed_loop(duration: float | None = None) -> dict:
         if not gnc:
             sc.gnc, sc.stop, sc.throttle = None, None, {"main": 0.6}
         sim = Simulation(sc)
+        if sim.controller is not None:
+            gnc_cpu[:] = [0.0, 0]
+            sim.controller = timed(sim.controller)
         t = time.process_time()
         res = sim.run()
         return time.process_time() - t, res
 
     run(True, duration)
     closed, res = run(True, duration)
+    per_call = gnc_cpu[0] / max(gnc_cpu[1], 1)
     flown = float(res.t[-1] - res.t[0])
     open_loop, _ = run(False, flown)
+    plant_period = open_loop / max(round(flown / 0.01), 1) * 5  # 5 steps per GNC period
     return {"closed_loop_cpu_s": closed, "flight_s": flown, "stopped": res.info["stopped"],
-            "baseline_open_loop_cpu_s": open_loop, "ratio": _ratio(closed, open_loop)}
+            "baseline_open_loop_cpu_s": open_loop, "ratio": _ratio(closed, open_loop),
+            "gnc_calls": gnc_cpu[1], "gnc_us_per_call": 1e6 * per_call,
+            "plant_us_per_gnc_period": 1e6 * plant_period,
+            "gnc_ratio_to_plant": _ratio(per_call, plant_period)}
 
 
 def campaign_throughput(runs: int, workers: int, duration: float | None = None) -> dict:
@@ -477,8 +496,9 @@ def quick_figures() -> dict:
           flush=True)
     out["closed_loop"] = cl = closed_loop(5.0)
     print(f"closed loop, 5 s of alina_terminal: {cl['closed_loop_cpu_s']:.3f} s CPU; baseline "
-          f"without the GNC {cl['baseline_open_loop_cpu_s']:.3f} s; ratio {cl['ratio']:.2f}",
-          flush=True)
+          f"without the GNC {cl['baseline_open_loop_cpu_s']:.3f} s; ratio {cl['ratio']:.2f}; "
+          f"GNC {cl['gnc_us_per_call']:.1f} us a call, ratio {cl['gnc_ratio_to_plant']:.2f} to "
+          f"the plant's 5 steps between calls", flush=True)
     out["campaign"] = cp = campaign_throughput(2, 1, duration=5.0)
     print(f"campaign, 2 runs of 5 s: {cp['s_per_run_per_core']:.3f} s per run per core; "
           f"baseline the runs' own time {cp['run_mean_s']:.3f} s; ratio {cp['ratio']:.2f}",
@@ -601,7 +621,11 @@ def full_figures() -> dict:
     out["closed_loop"] = cl = closed_loop()
     print(f"  {cl['flight_s']:.1f} s of flight in {cl['closed_loop_cpu_s']:.3f} s CPU "
           f"({cl['stopped']}); baseline the same steps without the GNC "
-          f"{cl['baseline_open_loop_cpu_s']:.3f} s; ratio {cl['ratio']:.2f}", flush=True)
+          f"{cl['baseline_open_loop_cpu_s']:.3f} s; ratio {cl['ratio']:.2f}\n"
+          f"  GNC (gnc/alina.py): {cl['gnc_us_per_call']:.1f} us a call ({cl['gnc_calls']} "
+          f"calls); baseline the plant's 5 steps between calls "
+          f"{cl['plant_us_per_gnc_period']:.1f} us; ratio {cl['gnc_ratio_to_plant']:.2f}",
+          flush=True)
     workers = min(2, os.cpu_count() or 1)
     print(f"campaign: 20 runs of campaign_alina_terminal.yaml, {workers} workers ...",
           flush=True)
