@@ -465,3 +465,42 @@ def test_campaign_through_a_tls_scheduler_that_lets_no_one_else_in(tmp_path, cap
         with pytest.raises(InputError, match="a tls://host:port address"):
             run_campaign(plan, tmp_path / "tcp", scheduler=address.replace("tls", "tcp"),
                          progress=False, plots=False, tls=TLS(cert, cert, key))
+
+
+# --- 7. what a worker loads once ----------------------------------------------------------------
+def test_dispersed_vehicle_equals_a_fresh_load_and_reuses_the_tanks(monkeypatch):
+    """Documents that differ in `dry` only: the spec of the first with the dry block of each
+    equals vehicle_from_document of each (the tanks' Ritz solves are not redone); another
+    tank block is loaded afresh; a bad dry value gives the loader's own message."""
+    from dataclasses import replace
+
+    from slosh.generator import vehicle as gv
+    from slosh.generator.plant import context_sha256, plant_context
+    from slosh.runtime.apps import campaign
+    from slosh.runtime.core.plantloop import plant_sha256
+
+    path = ROOT / "vehicles" / "alina_like.yaml"
+    doc = yaml.safe_load(path.read_text())
+    monkeypatch.setattr(campaign, "_SPECS", {})
+    first = campaign.dispersed_vehicle(doc, path)
+    for scale in (0.98, 1.03):
+        d = yaml.safe_load(path.read_text())
+        d["dry"]["mass"] *= scale
+        d["dry"]["com"][1] += 0.004
+        spec = campaign.dispersed_vehicle(d, path)
+        assert spec == gv.vehicle_from_document(yaml.safe_load(yaml.safe_dump(d)), path)
+        assert spec.tanks is first.tanks  # reused, not recomputed
+        # the plant hash does not depend on the dry block or the loads (it is cached so)
+        loaded = replace(spec, tanks=tuple(
+            replace(t, liquid_mass=0.7 * t.liquid_mass) if t.liquid_mass else t
+            for t in spec.tanks))
+        assert plant_sha256(loaded) == context_sha256(plant_context(loaded))
+    moved = yaml.safe_load(path.read_text())
+    moved["tanks"][0]["position"][1] += 0.01
+    moved_spec = campaign.dispersed_vehicle(moved, path)
+    assert moved_spec.tanks != first.tanks
+    assert plant_sha256(moved_spec) != plant_sha256(first)  # the hash sees the tanks
+    bad = yaml.safe_load(path.read_text())
+    bad["dry"]["mass"] = -1.0
+    with pytest.raises(InputError, match=r"alina_like\.yaml: dry\.mass: got -1"):
+        campaign.dispersed_vehicle(bad, path)
