@@ -1,6 +1,6 @@
 # campaign_alina_terminal: Monte-Carlo campaign over the ALINA-like final approach and landing
 # (scenarios/alina_terminal.yaml, ~210 s of flight from 2.6 km, slosh model, closed loop).
-# About 30-60 s per run on one core: 50 runs take ~30 min with 2 workers.
+# About 0.6 CPU-s per run (docs/campaigns.md, "Throughput"): 50 runs take ~20 s on 2 idle cores.
 #
 # Dispersions (1-sigma unless said otherwise; illustrative, not from a specification):
 #   dry mass 1188 kg +-1 %; lateral dry CoM offsets uniform +-1 cm (y_S, z_S); pitch and yaw
