@@ -18,6 +18,7 @@ the x_N-z_N plane; y_N completes the right-handed triad). Non-rotating Earth.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,7 +45,11 @@ def atmosphere(h: float) -> float:
     h = max(h, 0.0)
     if h >= _H_TOP:
         return _RHO_TOP * math.exp(-(h - _H_TOP) / _H_SCALE)
-    hb, tb, lapse, pb = next(layer for layer in reversed(_LAYERS) if h >= layer[0])
+    # the highest layer whose base is below h (an if-chain: the landing-burn prediction calls
+    # this ~1000 times per GNC update)
+    layers = _LAYERS
+    hb, tb, lapse, pb = (layers[3] if h >= layers[3][0] else layers[2] if h >= layers[2][0]
+                         else layers[1] if h >= layers[1][0] else layers[0])
     dh = h - hb
     if lapse == 0.0:
         temp = tb
@@ -135,8 +140,23 @@ def _v_N(x) -> np.ndarray:
 
 
 def _qmul(a, b) -> np.ndarray:
-    a0, av, b0, bv = a[0], np.asarray(a[1:4]), b[0], np.asarray(b[1:4])
-    return np.concatenate([[a0 * b0 - av @ bv], a0 * bv + b0 * av + np.cross(av, bv)])
+    """Quaternion product a b (scalar first), in floats (numpy costs ~20x the arithmetic)."""
+    a0, a1, a2, a3 = (float(c) for c in a)
+    b0, b1, b2, b3 = (float(c) for c in b)
+    return np.array([a0 * b0 - (a1 * b1 + a2 * b2 + a3 * b3),
+                     a0 * b1 + b0 * a1 + (a2 * b3 - a3 * b2),
+                     a0 * b2 + b0 * a2 + (a3 * b1 - a1 * b3),
+                     a0 * b3 + b0 * a3 + (a1 * b2 - a2 * b1)])
+
+
+def _dcm(q) -> np.ndarray:
+    """frames.C_NS of one quaternion (normalised here), its terms in floats."""
+    n = math.sqrt(float(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2))
+    q0, q1, q2, q3 = (float(c) / n for c in q)
+    return np.array([
+        [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
+        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]])
 
 
 def pitch_quaternion(theta: float) -> np.ndarray:
@@ -175,13 +195,17 @@ class Design:
     poles: dict = field(default_factory=dict)  # closed-loop poles of the rigid blocks
 
     def gains(self, m: float) -> tuple[np.ndarray, ...]:
-        i = np.argsort(self.masses)
-        ms = self.masses[i]
-        w = float(np.clip(m, ms[0], ms[-1]))
-        j = int(np.clip(np.searchsorted(ms, w) - 1, 0, len(ms) - 2))
+        sorted_ = self.__dict__.get("_sorted")
+        if sorted_ is None:  # the tables in mass order, once (gains runs at every update)
+            i = np.argsort(self.masses)
+            sorted_ = self.__dict__["_sorted"] = (
+                self.masses[i].tolist(),
+                tuple(k[i] for k in (self.k_tvc, self.k_rcs, self.k_tr, self.k_hover)))
+        ms, tables = sorted_
+        w = min(max(float(m), ms[0]), ms[-1])
+        j = min(max(bisect.bisect_left(ms, w) - 1, 0), len(ms) - 2)
         a = (w - ms[j]) / (ms[j + 1] - ms[j])
-        return tuple((1 - a) * k[i][j] + a * k[i][j + 1]
-                     for k in (self.k_tvc, self.k_rcs, self.k_tr, self.k_hover))
+        return tuple((1 - a) * k[j] + a * k[j + 1] for k in tables)
 
 
 def _lqr(A, B, Q, R) -> np.ndarray:
@@ -291,8 +315,9 @@ def predict_stop(h: float, vx: float, m: float, aero: Aero, thrust: float, mdot:
     engine-first drag: altitude [m] and time [s] at which the descent rate reaches zero (the
     landing-burn trigger)."""
     t = 0.0
+    cda, rho = aero.cda_base, atmosphere
     while vx < 0.0 and t < 120.0:
-        a = thrust / m - G0 + 0.5 * atmosphere(h) * aero.cda_base * vx * vx / m
+        a = thrust / m - G0 + 0.5 * rho(h) * cda * vx * vx / m
         h += vx * dt + 0.5 * a * dt * dt
         vx += a * dt
         m -= mdot * dt
@@ -343,7 +368,7 @@ class Controller:
         self.events: list[tuple[float, str]] = [(0.0, self.phase)]
         self.theta_ref = 0.0
         self.throttle = 0.0
-        self.tvc = np.zeros(2)
+        self.tvc = [0.0, 0.0]  # gimbal angles held [rad]
         self.t_ign = self.tgo0 = self.t_term = self.h_term = 0.0
         self.tgo_switch = float(o.get("tgo_terminal", 6.0))
         self.log: list[tuple] = []
@@ -364,10 +389,11 @@ class Controller:
             self.throttle = min(max(cmd, start - step), start + step)
         lim = self.eng.gimbal_max
         step = self.tvc_rate * self.dt
-        tvc = np.clip(tvc, -lim, lim)
-        self.tvc = np.clip(tvc, self.tvc - step, self.tvc + step)
+        # np.clip of two values, in floats: (min(max(v, lo), hi))
+        self.tvc = [min(max(min(max(float(tvc[k]), -lim), lim), self.tvc[k] - step),
+                        self.tvc[k] + step) for k in (0, 1)]
         return {"throttle": {self.eng.name: self.throttle},
-                "tvc": {self.eng.name: (float(self.tvc[0]), float(self.tvc[1]))}}
+                "tvc": {self.eng.name: (self.tvc[0], self.tvc[1])}}
 
     def _thrusters(self, torque: np.ndarray, x_com: float, pitch_yaw: bool) -> list[float]:
         """Torque about the CoM [N m, F_S] -> on-time fractions of the 8 units (quantised)."""
@@ -389,14 +415,23 @@ class Controller:
         if ph != "descent":
             return [0.0, 0.0, 0.0]
         t_max = 0.5 * atmosphere(r[0]) * float(v @ v) * self.fin_volume
-        return [0.0, float(np.clip(torque[1], -t_max, t_max)),
-                float(np.clip(torque[2], -t_max, t_max))]
+        return [0.0, min(max(float(torque[1]), -t_max), t_max),
+                min(max(float(torque[2]), -t_max), t_max)]
+
+    def _stop_far_above(self, h: float, vx: float, m: float) -> bool:
+        """True when predict_stop's altitude is surely above the ignition threshold, so the
+        prediction (~1000 steps) need not run: its deceleration never falls below a0 =
+        thrust/m - g (drag and the falling mass only add to it), so it stops within
+        vx^2 / (2 a0) (1 m of margin for rounding). The same decisions, at a fraction of the
+        cost."""
+        a0 = self.landing_margin * self.eng.thrust / m - G0
+        return a0 > 0.0 and h - vx * vx / (2.0 * a0) - 1.0 > self.h_f + 10.0
 
     # --- the update --------------------------------------------------------------------------
     def __call__(self, t: float, view) -> dict:
         x = view.x
         r, q, w = x[0:3], x[3:7], x[10:13]
-        C = C_NS(q)
+        C = _dcm(q)
         v = C @ x[7:10]
         m = view.output("m_total")
         x_com = view.output("com_S_x")
@@ -413,7 +448,7 @@ class Controller:
             aligned = abs(self.theta_ref - self.bb_pitch) < 1e-6
             if aligned and predict_impact(r, v, m, self.aero) <= self.z_target:
                 ph = "descent"
-        elif ph == "descent" and v[0] < 0.0:
+        elif ph == "descent" and v[0] < 0.0 and not self._stop_far_above(r[0], v[0], m):
             h_stop, t_stop = predict_stop(r[0], v[0], m, self.aero,
                                           self.landing_margin * self.eng.thrust,
                                           self.landing_margin * self.mdot_max)
@@ -441,12 +476,12 @@ class Controller:
             target, throttle = self.bb_pitch, self.bb_throttle
         elif ph == "descent":
             # engine first: x_S against the velocity when falling, upright before
-            target = 0.0 if v[0] >= 0.0 else float(np.clip(pitch_of(-v), -0.5, 0.5))
+            target = 0.0 if v[0] >= 0.0 else min(max(pitch_of(-v), -0.5), 0.5)
         else:
             f_N = self._translation(t, r, v, m, k_tr)
             throttle = float(np.linalg.norm(f_N)) / self.eng.thrust
             thrust_dir = f_N / max(float(np.linalg.norm(f_N)), 1e-9)
-            target = float(np.clip(pitch_of(thrust_dir), -self.tilt_max, self.tilt_max))
+            target = min(max(pitch_of(thrust_dir), -self.tilt_max), self.tilt_max)
 
         # reference attitude: slew-rate limited per phase; falling engine first, directly
         # along -v (fins; the aerodynamics turn the vehicle there anyway)
@@ -458,7 +493,7 @@ class Controller:
             slew = {"boostback": self.slew_bb, "landing": self.slew_land,
                     "terminal": self.slew_land, "ascent": self.slew_pw}.get(ph, self.slew)
             step = slew * self.dt
-            new = self.theta_ref + float(np.clip(target - self.theta_ref, -step, step))
+            new = self.theta_ref + min(max(target - self.theta_ref, -step), step)
             rate_ref = (new - self.theta_ref) / self.dt
             self.theta_ref = new
         q_ref = pitch_quaternion(self.theta_ref)
