@@ -504,3 +504,24 @@ def test_dispersed_vehicle_equals_a_fresh_load_and_reuses_the_tanks(monkeypatch)
     bad["dry"]["mass"] = -1.0
     with pytest.raises(InputError, match=r"alina_like\.yaml: dry\.mass: got -1"):
         campaign.dispersed_vehicle(bad, path)
+
+
+def test_alina_terminal_campaign_same_for_one_and_two_workers(tmp_path):
+    """The shipped closed-loop campaign (cut to 3 runs of 4 s): one worker and two give the
+    same table and series, though a worker reuses the vehicle's tanks, the GNC's design and
+    plan and the plant hash from its earlier runs (runs 1 and 2 meet them cached in the
+    serial case, fresh in the second pool worker)."""
+    plan = load_campaign(ROOT / "scenarios" / "campaign_alina_terminal.yaml")
+    plan.runs = 3
+    plan.docs["scenario"]["duration"] = 4.0
+    serial = run_campaign(plan, tmp_path / "serial", workers=1, progress=False, plots=False)
+    pool = run_campaign(plan, tmp_path / "pool", workers=2, progress=False, plots=False)
+    ref = table(serial.out)
+    assert ref.column("status").to_pylist() == ["ok"] * 3
+    assert len(set(ref.column("vehicle.dry.mass").to_pylist())) == 3
+    assert without_wall(table(pool.out)).equals(without_wall(ref))
+    for i in range(3):
+        a = np.load(serial.out / "series" / f"run_{i:06d}.npz")
+        b = np.load(pool.out / "series" / f"run_{i:06d}.npz")
+        for n in a["names"]:
+            np.testing.assert_array_equal(a[n], b[n])
