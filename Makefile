@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow bench lint generate clean
+.PHONY: demo test test-slow bench bench-quick lint generate clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -27,6 +27,10 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m runtime bench
+
+# every figure of the bench in seconds (the test suite runs it: tests/test_bench.py)
+bench-quick: $(STAMP)
+	$(BIN)/python -m runtime bench --quick --out results/bench_quick.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check generator runtime tests scenarios
