@@ -4,7 +4,10 @@ The step is the generated plant's (generated/<name>/<name>_plant.c, the same alg
 Python loop, so the two agree to rounding: tests/test_fastloop.py); the stepping until the next
 GNC update, suppression-window edge, sample or stop check is runtime/core/c/driver.c. Python
 is entered only there, and through the plant's hook where the Python loop calls user code at
-every stage (time signals given as functions, the environment).
+every stage (time signals given as functions, the environment) — unless the environment and
+the stop condition declare a C form (`env.c_environment`, `stop.c_stop`: driver.c's built-in
+models, checked against the Python functions at the start), as the shipped ones do; then the
+loop runs in C from one GNC update or sample to the next.
 
 The scenario maps onto the plant's vectors by name: commands and the GNC's extra force and
 torque onto its inputs, damping, automatic suppression, CoM override and monitor onto its
@@ -258,9 +261,10 @@ class PlantLoop:
         return np.concatenate([F, T, g])
 
     def _check_c_environment(self, t: float, x: np.ndarray) -> None:
-        """The declared C form must give what the Python environment gives, here at the
-        initial state and at a displaced and turned one: a user who edits a copy of the
-        Python function and keeps its declaration is told, not silently run on the old one."""
+        """The declared C form must give what the Python environment gives (to 1e-9 of each
+        value), at the initial position and a displaced one, both with some speed and rate: a
+        user who edits a copy of the Python function and keeps its declaration is told, not
+        run on the old model. (The Python env is called twice here.)"""
         fn, params = self._c_env
         call = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double,
                                 ctypes.c_void_p, ctypes.c_void_p)(fn)
