@@ -256,6 +256,21 @@ def test_touchdown_in_c_agrees():
     assert n_python > 5 and len(calls) == 1
 
 
+def test_pad_touchdown_in_c_agrees():
+    """CALLISTO-like falling onto the pad 3 m below at 20 m/s, after the 5-s lift-off grace:
+    the C form of gnc/callisto.py:touchdown (kind "plane_descending", driver.c) stops the C
+    loop at the Python loop's step."""
+    def make():
+        sc = load_scenario(SCENARIOS / "callisto_rtls.yaml")
+        sc.t0, sc.duration, sc.sample_every = 10.0, 2.0, 1
+        sc.initial.update({"r_SN_N_x": 3.0, "v_SN_S_x": -20.0})
+        return sc
+
+    rp, rc = run_both(make)
+    assert_same(rp, rc)
+    assert rc.info["stopped"].startswith("stop condition") and 0.05 < rc.t[-1] - rc.t[0] < 0.5
+
+
 @pytest.mark.parametrize("form, message", [
     (("point_mass", [4.9048695e12 * 1.001, 0.0, 0.0, 0.0]), "declared C form"),
     (("point_mass", [1.0, 2.0]), "expected one of"),
