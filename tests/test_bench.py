@@ -33,7 +33,8 @@ def test_bench_quick_runs_and_its_figures_are_sane(tmp_path):
     assert figures["quick"] is True
     ratios = {p: v for p, v in _numbers(figures) if "ratio" in p.rsplit(".", 1)[-1]}
     expected = {".xdot_us.ratio", ".integration.python_driven_ratio", ".plant.ratio_median",
-                ".closed_loop.ratio", ".closed_loop.gnc_ratio_to_plant", ".campaign.ratio"}
+                ".closed_loop.ratio", ".closed_loop.gnc_ratio_to_plant", ".campaign.ratio",
+                ".closed_loop_callisto.gnc_ratio_to_plant"}
     assert expected <= ratios.keys()
     for path, v in ratios.items():
         assert math.isfinite(v) and v > 0.0, (path, v)

@@ -358,13 +358,15 @@ def python_loop(seconds: float = 600.0, engine: str = "c") -> tuple[float, objec
 SCENARIOS = Path("scenarios")
 
 
-def closed_loop(duration: float | None = None) -> dict:
-    """CPU seconds of one ALINA-like terminal descent (scenarios/alina_terminal.yaml, engine
-    "c": the 20 Hz Python GNC, Moon gravity and the touchdown test in C; to touchdown, or
-    `duration` seconds of it), the second of two runs (the first builds the GNC's design and
-    plan, as a campaign worker's first run). Baseline: the same steps without the GNC (the
-    plant and the C loop alone, throttle held): what the closed loop costs beyond its
-    physics is the ratio."""
+def closed_loop(duration: float | None = None, scenario: str = "alina_terminal",
+                throttle: float = 0.6) -> dict:
+    """CPU seconds of one closed-loop flight (default the ALINA-like terminal descent,
+    scenarios/alina_terminal.yaml, engine "c": the 20 Hz Python GNC, Moon gravity and the
+    touchdown test in C; to touchdown, or `duration` seconds of it), the second of two runs
+    (the first builds the GNC's design and plan, as a campaign worker's first run), and the
+    GNC's CPU time per call. Baseline: the same steps without the GNC (the plant and the C
+    loop alone, the main engine held at `throttle`): what the closed loop costs beyond its
+    physics is the ratio; the GNC's per call against the plant's steps between calls."""
     from slosh.runtime.core.scenario import load_scenario
     from slosh.runtime.core.simulate import Simulation
 
@@ -380,11 +382,11 @@ def closed_loop(duration: float | None = None) -> dict:
         return call
 
     def run(gnc: bool, seconds: float | None):
-        sc = load_scenario(SCENARIOS / "alina_terminal.yaml")
+        sc = load_scenario(SCENARIOS / f"{scenario}.yaml")
         if seconds is not None:
             sc.duration = seconds
         if not gnc:
-            sc.gnc, sc.stop, sc.throttle = None, None, {"main": 0.6}
+            sc.gnc, sc.stop, sc.throttle = None, None, {"main": throttle}
         sim = Simulation(sc)
         if sim.controller is not None:
             gnc_cpu[:] = [0.0, 0]
@@ -398,7 +400,9 @@ def closed_loop(duration: float | None = None) -> dict:
     per_call = gnc_cpu[0] / max(gnc_cpu[1], 1)
     flown = float(res.t[-1] - res.t[0])
     open_loop, _ = run(False, flown)
-    plant_period = open_loop / max(round(flown / 0.01), 1) * 5  # 5 steps per GNC period
+    sc = load_scenario(SCENARIOS / f"{scenario}.yaml")
+    steps_per_call = 1.0 / (sc.gnc_rate * sc.step)
+    plant_period = open_loop / max(round(flown / sc.step), 1) * steps_per_call
     return {"closed_loop_cpu_s": closed, "flight_s": flown, "stopped": res.info["stopped"],
             "baseline_open_loop_cpu_s": open_loop, "ratio": _ratio(closed, open_loop),
             "gnc_calls": gnc_cpu[1], "gnc_us_per_call": 1e6 * per_call,
@@ -472,7 +476,7 @@ def main(quick: bool = False, out: Path | None = None) -> int:
 
 def quick_figures() -> dict:
     """The quick mode: xdot against CasADi's LDL of the same model, 60 s of RK4 loops, the
-    Python-driven loops (6 s and 0.6 s), 1e4 plant steps, 5 s of the closed loop, a 2-run
+    Python-driven loops (6 s and 0.6 s), 1e4 plant steps, 5 s of both closed loops, a 2-run
     campaign of 5-s flights, the tables' quick figures."""
     out: dict = {"quick": True, "machine": {"cpus": os.cpu_count(),
                                             "load_avg": list(os.getloadavg())}}
@@ -499,6 +503,10 @@ def quick_figures() -> dict:
           f"without the GNC {cl['baseline_open_loop_cpu_s']:.3f} s; ratio {cl['ratio']:.2f}; "
           f"GNC {cl['gnc_us_per_call']:.1f} us a call, ratio {cl['gnc_ratio_to_plant']:.2f} to "
           f"the plant's 5 steps between calls", flush=True)
+    out["closed_loop_callisto"] = cc = closed_loop(5.0, "callisto_rtls", throttle=1.0)
+    print(f"closed loop, 5 s of callisto_rtls: GNC {cc['gnc_us_per_call']:.1f} us a call, "
+          f"ratio {cc['gnc_ratio_to_plant']:.2f} to the plant's steps between calls",
+          flush=True)
     out["campaign"] = cp = campaign_throughput(2, 1, duration=5.0)
     print(f"campaign, 2 runs of 5 s: {cp['s_per_run_per_core']:.3f} s per run per core; "
           f"baseline the runs' own time {cp['run_mean_s']:.3f} s; ratio {cp['ratio']:.2f}",
@@ -626,6 +634,12 @@ def full_figures() -> dict:
           f"calls); baseline the plant's 5 steps between calls "
           f"{cl['plant_us_per_gnc_period']:.1f} us; ratio {cl['gnc_ratio_to_plant']:.2f}",
           flush=True)
+    out["closed_loop_callisto"] = cc = closed_loop(None, "callisto_rtls", throttle=1.0)
+    print(f"  callisto_rtls: {cc['flight_s']:.1f} s of flight in {cc['closed_loop_cpu_s']:.3f} s"
+          f" CPU; baseline without the GNC {cc['baseline_open_loop_cpu_s']:.3f} s; ratio "
+          f"{cc['ratio']:.2f}; GNC (gnc/callisto.py) {cc['gnc_us_per_call']:.1f} us a call, "
+          f"baseline the plant's {cc['plant_us_per_gnc_period']:.1f} us between calls, ratio "
+          f"{cc['gnc_ratio_to_plant']:.2f}", flush=True)
     workers = min(2, os.cpu_count() or 1)
     print(f"campaign: 20 runs of campaign_alina_terminal.yaml, {workers} workers ...",
           flush=True)
