@@ -407,3 +407,17 @@ def test_results_files_follow_umask(tmp_path, model_of):
     os.umask(umask)
     for path in (res.write_csv(tmp_path / "r.csv"), res.write_npz(tmp_path / "r.npz")):
         assert path.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_progress_reaches_100_percent_when_a_stop_condition_ends_the_run(engine):
+    """A run that a stop condition ends at 30 % of its duration still reports 1.0 last (the
+    case study's progress line stopped at 84 % at touchdown); the fractions never decrease."""
+    sc = load_scenario(SCENARIOS / "one_tank_thrust.yaml")
+    sc.duration, sc.engine = 2.0, engine
+    sc.stop = lambda t, x, y, model: t >= sc.t0 + 0.6
+    seen: list[float] = []
+    res = run(sc, progress=seen.append)
+    assert res.info["stopped"] and res.t[-1] - res.t[0] < 0.7
+    assert seen[-1] == 1.0 and max(seen[:-1]) < 0.4
+    assert all(b >= a for a, b in zip(seen, seen[1:], strict=False))
