@@ -525,3 +525,13 @@ def test_alina_terminal_campaign_same_for_one_and_two_workers(tmp_path):
         b = np.load(pool.out / "series" / f"run_{i:06d}.npz")
         for n in a["names"]:
             np.testing.assert_array_equal(a[n], b[n])
+
+
+def test_progress_lines_have_an_eta_and_end_at_100_percent(tmp_path, capsys):
+    """Without a terminal: a line per tenth of the runs with the elapsed time and an ETA, the
+    last one at 100 % (and without an ETA)."""
+    run_campaign(write_campaign(tmp_path, runs=5), tmp_path / "out", plots=False)
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("campaign:")]
+    assert len(lines) == 5
+    assert all("elapsed, ETA" in ln for ln in lines[:-1])
+    assert lines[-1].startswith("campaign: 5/5 runs (100 %, 0 failed)") and "ETA" not in lines[-1]
