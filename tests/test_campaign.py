@@ -416,3 +416,122 @@ def test_bad_campaign_file_from_the_command_line(tmp_path):
                                                                   PYTHONPATH=str(ROOT)))
     assert res.returncode == 2
     assert res.stderr == f"error: {path}: seed: got -3: expected an integer 0..{2**63 - 1}\n"
+
+
+# --- 6. a distributed campaign over TLS -----------------------------------------------------
+def _self_signed(folder: Path, name: str) -> tuple[Path, Path]:
+    """A self-signed certificate for 127.0.0.1 (its own authority) and its key, by openssl."""
+    cert, key = folder / f"{name}.pem", folder / f"{name}.key"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1",
+                    "-subj", f"/CN={name}", "-addext", "subjectAltName=IP:127.0.0.1",
+                    "-keyout", str(key), "-out", str(cert)], check=True, capture_output=True)
+    return cert, key
+
+
+def test_campaign_through_a_tls_scheduler_that_lets_no_one_else_in(tmp_path, capsys):
+    """A scheduler and worker on loopback that speak TLS only and require certificates signed
+    by the campaign's authority: the campaign with those certificates gives the serial
+    results; a client without certificates, one with a certificate of another authority and
+    a plain-TCP address with certificates are all refused, with one clear line."""
+    from distributed import Client, LocalCluster
+    from distributed.security import Security
+
+    from slosh.runtime.apps.campaign import TLS
+
+    cert, key = _self_signed(tmp_path, "campaign")
+    sec = Security(tls_ca_file=str(cert), tls_scheduler_cert=str(cert),
+                   tls_scheduler_key=str(key), tls_worker_cert=str(cert),
+                   tls_worker_key=str(key), tls_client_cert=str(cert), tls_client_key=str(key),
+                   require_encryption=True)
+    plan = load_campaign(write_campaign(tmp_path, runs=3))
+    serial = run_campaign(plan, tmp_path / "serial", progress=False, plots=False)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tls://",
+                      host="127.0.0.1", security=sec, dashboard_address=":0") as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tls://127.0.0.1:")
+        tls = run_campaign(plan, tmp_path / "tls", scheduler=address, progress=False,
+                           plots=False, tls=TLS(cert, cert, key))
+        assert sorted(tls.computed) == [0, 1, 2]
+        assert without_wall(table(tls.out)).equals(without_wall(table(serial.out)))
+        with pytest.raises(Exception):  # noqa: B017 - any refusal: TLS handshake, timeout
+            Client(address.replace("tls://", "tcp://"), timeout="3s")
+        other_cert, other_key = _self_signed(tmp_path, "intruder")
+        with pytest.raises(InputError, match="--scheduler.*accepts this client"):
+            run_campaign(plan, tmp_path / "intruder", scheduler=address, progress=False,
+                         plots=False, tls=TLS(other_cert, other_cert, other_key))
+        with pytest.raises(InputError, match="--tls-ca, --tls-cert and --tls-key"):
+            run_campaign(plan, tmp_path / "no_certs", scheduler=address, progress=False,
+                         plots=False)
+        with pytest.raises(InputError, match="a tls://host:port address"):
+            run_campaign(plan, tmp_path / "tcp", scheduler=address.replace("tls", "tcp"),
+                         progress=False, plots=False, tls=TLS(cert, cert, key))
+
+
+# --- 7. what a worker loads once ----------------------------------------------------------------
+def test_dispersed_vehicle_equals_a_fresh_load_and_reuses_the_tanks(monkeypatch):
+    """Documents that differ in `dry` only: the spec of the first with the dry block of each
+    equals vehicle_from_document of each (the tanks' Ritz solves are not redone); another
+    tank block is loaded afresh; a bad dry value gives the loader's own message."""
+    from dataclasses import replace
+
+    from slosh.generator import vehicle as gv
+    from slosh.generator.plant import context_sha256, plant_context
+    from slosh.runtime.apps import campaign
+    from slosh.runtime.core.plantloop import plant_sha256
+
+    path = ROOT / "vehicles" / "alina_like.yaml"
+    doc = yaml.safe_load(path.read_text())
+    monkeypatch.setattr(campaign, "_SPECS", {})
+    first = campaign.dispersed_vehicle(doc, path)
+    for scale in (0.98, 1.03):
+        d = yaml.safe_load(path.read_text())
+        d["dry"]["mass"] *= scale
+        d["dry"]["com"][1] += 0.004
+        spec = campaign.dispersed_vehicle(d, path)
+        assert spec == gv.vehicle_from_document(yaml.safe_load(yaml.safe_dump(d)), path)
+        assert spec.tanks is first.tanks  # reused, not recomputed
+        # the plant hash does not depend on the dry block or the loads (it is cached so)
+        loaded = replace(spec, tanks=tuple(
+            replace(t, liquid_mass=0.7 * t.liquid_mass) if t.liquid_mass else t
+            for t in spec.tanks))
+        assert plant_sha256(loaded) == context_sha256(plant_context(loaded))
+    moved = yaml.safe_load(path.read_text())
+    moved["tanks"][0]["position"][1] += 0.01
+    moved_spec = campaign.dispersed_vehicle(moved, path)
+    assert moved_spec.tanks != first.tanks
+    assert plant_sha256(moved_spec) != plant_sha256(first)  # the hash sees the tanks
+    bad = yaml.safe_load(path.read_text())
+    bad["dry"]["mass"] = -1.0
+    with pytest.raises(InputError, match=r"alina_like\.yaml: dry\.mass: got -1"):
+        campaign.dispersed_vehicle(bad, path)
+
+
+def test_alina_terminal_campaign_same_for_one_and_two_workers(tmp_path):
+    """The shipped closed-loop campaign (cut to 3 runs of 4 s): one worker and two give the
+    same table and series, though a worker reuses the vehicle's tanks, the GNC's design and
+    plan and the plant hash from its earlier runs (runs 1 and 2 meet them cached in the
+    serial case, fresh in the second pool worker)."""
+    plan = load_campaign(ROOT / "scenarios" / "campaign_alina_terminal.yaml")
+    plan.runs = 3
+    plan.docs["scenario"]["duration"] = 4.0
+    serial = run_campaign(plan, tmp_path / "serial", workers=1, progress=False, plots=False)
+    pool = run_campaign(plan, tmp_path / "pool", workers=2, progress=False, plots=False)
+    ref = table(serial.out)
+    assert ref.column("status").to_pylist() == ["ok"] * 3
+    assert len(set(ref.column("vehicle.dry.mass").to_pylist())) == 3
+    assert without_wall(table(pool.out)).equals(without_wall(ref))
+    for i in range(3):
+        a = np.load(serial.out / "series" / f"run_{i:06d}.npz")
+        b = np.load(pool.out / "series" / f"run_{i:06d}.npz")
+        for n in a["names"]:
+            np.testing.assert_array_equal(a[n], b[n])
+
+
+def test_progress_lines_have_an_eta_and_end_at_100_percent(tmp_path, capsys):
+    """Without a terminal: a line per tenth of the runs with the elapsed time and an ETA, the
+    last one at 100 % (and without an ETA)."""
+    run_campaign(write_campaign(tmp_path, runs=5), tmp_path / "out", plots=False)
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("campaign:")]
+    assert len(lines) == 5
+    assert all("elapsed, ETA" in ln for ln in lines[:-1])
+    assert lines[-1].startswith("campaign: 5/5 runs (100 %, 0 failed)") and "ETA" not in lines[-1]

@@ -1,7 +1,8 @@
 """Monte-Carlo campaigns: dispersed runs of one scenario, locally or on a Dask cluster.
 
     python -m runtime campaign scenarios/campaign_one_tank.yaml [--workers N]
-        [--scheduler ADDRESS] [--out DIR]
+        [--scheduler tls://HOST:PORT --tls-ca CA.pem --tls-cert CERT.pem --tls-key KEY.pem]
+        [--out DIR]
 
 A campaign file (docs/campaigns.md) names a base scenario, a number of runs, a seed and
 dispersions of vehicle or scenario values addressed by path (`vehicle.dry.mass`,
@@ -466,6 +467,30 @@ def _model(plan: Plan):
     return _MODELS[key]
 
 
+_SPECS: dict[str, Any] = {}  # vehicle document without `dry` -> its spec (a few, newest last)
+_SPECS_KEPT = 4
+
+
+def dispersed_vehicle(doc: dict[str, Any], path: Path):
+    """vehicle_from_document(doc, path), the tanks (their Ritz solves: ~0.1 s each) computed
+    once per process for documents that differ only in their `dry` block, the usual
+    dispersion of a campaign: that block is validated and read on its own (the same checks
+    and messages) and put into the spec of the rest."""
+    from dataclasses import replace
+
+    rest = {k: v for k, v in doc.items() if k != "dry"} if isinstance(doc, dict) else doc
+    key = json.dumps([str(path), rest], sort_keys=True, default=repr)
+    base = _SPECS.get(key)
+    if base is None:
+        spec = vehicle_from_document(doc, path)
+        _SPECS[key] = spec
+        while len(_SPECS) > _SPECS_KEPT:
+            del _SPECS[next(iter(_SPECS))]
+        return spec
+    dry = vehicle_from_document({"name": base.name, "dry": doc.get("dry")}, path).dry
+    return replace(base, dry=dry)
+
+
 def execute_run(plan: Plan, index: int) -> RunRecord:
     """Run `index` of the campaign. Anything the run raises is recorded, not propagated."""
     from slosh.runtime.core.scenario import check_against_model, scenario_from_document
@@ -480,7 +505,7 @@ def execute_run(plan: Plan, index: int) -> RunRecord:
     series = None
     try:
         sc = scenario_from_document(docs["scenario"], plan.scenario_path)
-        spec = vehicle_from_document(docs["vehicle"], plan.vehicle_path)
+        spec = dispersed_vehicle(docs["vehicle"], plan.vehicle_path)
         model = _model(plan)
         check_against_model(sc, model)
         sim = Simulation(sc, model, spec)
@@ -753,10 +778,14 @@ class Outcome:
 
 
 class _Progress:
+    """A tqdm bar on a terminal (rate and ETA), else a line per tenth of the runs with the
+    elapsed time and the ETA from this session's pace; the last line says 100 %."""
+
     def __init__(self, total: int, initial: int, enabled: bool):
         self.total, self.n, self.failed, self.enabled = total, initial, 0, enabled
+        self.initial, self.t0 = initial, time.perf_counter()
         self.bar = None
-        self.last = -1
+        self.last = 10 * initial // max(total, 1)
         if enabled and sys.stderr.isatty():
             from tqdm import tqdm
 
@@ -773,12 +802,26 @@ class _Progress:
             tenth = 10 * self.n // max(self.total, 1)
             if tenth != self.last:
                 self.last = tenth
-                print(f"campaign: {self.n}/{self.total} runs ({self.failed} failed)",
-                      file=sys.stderr, flush=True)
+                print(self.line(), file=sys.stderr, flush=True)
+
+    def line(self) -> str:
+        elapsed = time.perf_counter() - self.t0
+        done = self.n - self.initial
+        left = self.total - self.n
+        eta = f", ETA {_clock(elapsed / done * left)}" if done and left else ""
+        return (f"campaign: {self.n}/{self.total} runs ({100 * self.n // max(self.total, 1)} %, "
+                f"{self.failed} failed), {_clock(elapsed)} elapsed{eta}")
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def _clock(seconds: float) -> str:
+    s = int(round(seconds))
+    if s >= 3600:
+        return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+    return f"{s // 60}:{s % 60:02d}"
 
 
 @dataclass
@@ -823,14 +866,57 @@ def _pool(plan: Plan, todo: list[int], workers: int):
                 fut.cancel()
 
 
-def _dask(plan: Plan, todo: list[int], address: str):
-    from distributed import Client, as_completed
+@dataclass(frozen=True)
+class TLS:
+    """Certificates of a TLS connection to a Dask scheduler (PEM files): the certificate
+    authority that signed the scheduler's and workers' certificates, and this client's own
+    certificate and key, which the scheduler checks in turn (mutual TLS)."""
 
+    ca: Path
+    cert: Path
+    key: Path
+
+    def security(self):
+        from distributed.security import Security
+
+        for option, path in (("--tls-ca", self.ca), ("--tls-cert", self.cert),
+                             ("--tls-key", self.key)):
+            if not Path(path).is_file():
+                raise InputError("(command line)", option, show(str(path)),
+                                 "an existing PEM file")
+        return Security(tls_ca_file=str(self.ca), tls_client_cert=str(self.cert),
+                        tls_client_key=str(self.key), require_encryption=True)
+
+
+def _connect(address: str, tls: TLS | None):
+    """A distributed Client: over TLS with the given certificates (a tls:// address), or over
+    plain TCP with a warning (anyone who reaches such a scheduler runs code on its workers)."""
+    from distributed import Client
+
+    scheme = address.split("://", 1)[0] if "://" in address else "tcp"
+    if tls is not None and scheme != "tls":
+        raise InputError("(command line)", "--scheduler", show(address),
+                         "a tls://host:port address (TLS certificates were given)")
+    if tls is None and scheme == "tls":
+        raise InputError("(command line)", "--scheduler", show(address),
+                         "--tls-ca, --tls-cert and --tls-key with a tls:// address")
+    security = tls.security() if tls is not None else None
+    if tls is None:
+        print(f"campaign: {address} is plain TCP: neither encrypted nor authenticated, so "
+              "anyone who reaches the scheduler can run code on its workers; use tls:// with "
+              "--tls-ca/--tls-cert/--tls-key (docs/campaigns.md)", file=sys.stderr)
     try:
-        client = Client(address, timeout="20s")
+        return Client(address, timeout="20s", security=security)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError("(command line)", "--scheduler", show(address),
-                         f"the address of a running Dask scheduler ({exc})") from None
+                         f"the address of a running Dask scheduler that accepts this "
+                         f"client ({type(exc).__name__}: {exc})") from None
+
+
+def _dask(plan: Plan, todo: list[int], address: str, tls: TLS | None = None):
+    from distributed import as_completed
+
+    client = _connect(address, tls)
     try:
         [shared] = client.scatter([plan], broadcast=True)
         futures = {client.submit(execute_run, shared, i, pure=False): i for i in todo}
@@ -845,8 +931,9 @@ def _dask(plan: Plan, todo: list[int], address: str):
 
 def run_campaign(campaign: str | Path | Plan, out: str | Path | None = None, workers: int = 1,
                  scheduler: str | None = None, progress: bool = True,
-                 plots: bool = True) -> Outcome:
-    """Run (or resume) a campaign; finished runs in `out` are kept, the others computed."""
+                 plots: bool = True, tls: TLS | None = None) -> Outcome:
+    """Run (or resume) a campaign; finished runs in `out` are kept, the others computed.
+    scheduler: a Dask scheduler's address instead of local workers, tls:// with `tls`."""
     plan = campaign if isinstance(campaign, Plan) else load_campaign(campaign)
     if out is not None:
         out_dir = Path(out)
@@ -860,7 +947,7 @@ def run_campaign(campaign: str | Path | Plan, out: str | Path | None = None, wor
     bar = _Progress(plan.runs, plan.runs - len(todo), progress)
     computed: list[int] = []
     if scheduler:
-        source = _dask(plan, todo, scheduler)
+        source = _dask(plan, todo, scheduler, tls)
     elif workers > 1 and len(todo) > 1:
         source = _pool(plan, todo, workers)
     else:
@@ -910,7 +997,13 @@ def add_campaign_parser(sub) -> None:
     c.add_argument("--workers", type=_positive_int, default=1,
                    help="local worker processes (default 1: in this process)")
     c.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. "
-                   "tcp://host:8786 (workers must see this checkout at the same path)")
+                   "tls://host:8786 with the three --tls options (tcp:// is unencrypted "
+                   "and unauthenticated); its workers need slosh and the scenario's files "
+                   "at the same paths")
+    c.add_argument("--tls-ca", type=Path, help="PEM file of the certificate authority of the "
+                   "scheduler's and workers' certificates")
+    c.add_argument("--tls-cert", type=Path, help="PEM file of this client's certificate")
+    c.add_argument("--tls-key", type=Path, help="PEM file of this client's private key")
     c.add_argument("--out", type=Path, help="output folder (default: the campaign's output, "
                    "or results/<campaign stem>)")
     c.add_argument("--no-plots", action="store_true", help="skip the plots")
@@ -924,8 +1017,13 @@ def cmd_campaign(args) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     wall = time.perf_counter()
     try:
+        given = [a for a in (args.tls_ca, args.tls_cert, args.tls_key) if a is not None]
+        if given and len(given) != 3:
+            raise InputError("(command line)", "--tls-ca/--tls-cert/--tls-key",
+                             show([str(a) for a in given]), "all three files, or none")
+        tls = TLS(args.tls_ca, args.tls_cert, args.tls_key) if given else None
         oc = run_campaign(args.campaign, args.out, args.workers, args.scheduler,
-                          progress=True, plots=not args.no_plots)
+                          progress=True, plots=not args.no_plots, tls=tls)
     except KeyboardInterrupt:
         print("\ninterrupted: finished runs are kept; run the same command again to resume",
               file=sys.stderr)
