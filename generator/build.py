@@ -24,6 +24,7 @@ from slosh.generator import __version__
 from slosh.generator.assemble import plan
 from slosh.generator.emit_c import build_context, build_structured_context, render
 from slosh.generator.emit_casadi import build_functions, write_functions
+from slosh.generator.emit_casadi_plant import build_plant_function, write_plant_function
 from slosh.generator.emit_main import render_main
 from slosh.generator.kernels import load_kernels
 from slosh.generator.layout import build_layout, initial_state, nominal_parameters
@@ -140,6 +141,8 @@ def build(
     c_files = render(ctx, pctx)
     c_files[f"{spec.name}_main.c"] = render_main(spec.name)  # the C program (issue 16)
     funcs = build_functions(source, kernels)
+    plant_fn, plant_entry = build_plant_function(spec, pctx, funcs["xdot_chart"],
+                                                 funcs["outputs_chart"])
 
     out_root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{spec.name}.", dir=out_root))
@@ -147,6 +150,7 @@ def build(
         for fname, text in c_files.items():
             (tmp / fname).write_text(text)
         casadi_paths = write_functions(funcs, tmp, spec.name)
+        casadi_paths.append(write_plant_function(plant_fn, tmp, spec.name))
         files = sorted([*c_files, *(p.name for p in casadi_paths), "summary.md"])
         manifest = {
             "name": spec.name,
@@ -173,6 +177,8 @@ def build(
                       "law_tanks": [t["name"] for t in pctx["ltanks"]],
                       "sha256": context_sha256(pctx)},
             "initial_state": initial_state(spec),
+            # the plant as one CasADi function (z, u, p) -> zdot (generator/emit_casadi_plant.py)
+            "plant_casadi": plant_entry,
             "derivation": "reference" if reference else "structured",
             "operations": ops,
             # sympy operations of the kernels one call of the C function evaluates (the block
@@ -183,6 +189,7 @@ def build(
             },
             "casadi_nodes": {k: int(f.n_nodes()) for k, f in funcs.items()},
             "casadi_instructions": {k: int(f.n_instructions()) for k, f in funcs.items()},
+            "plant_casadi_instructions": int(plant_fn.n_instructions()),
             "code_bytes": {fname: len(text.encode()) for fname, text in c_files.items()},
             "c_function_bytes": {**c_function_sizes(c_files[f"{spec.name}_model.c"]),
                                  **c_function_sizes(c_files[f"{spec.name}_plant.c"])},
