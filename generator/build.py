@@ -141,7 +141,7 @@ def build(
     c_files = render(ctx, pctx)
     c_files[f"{spec.name}_main.c"] = render_main(spec.name)  # the C program (issue 16)
     funcs = build_functions(source, kernels)
-    plant_fn, plant_entry = build_plant_function(spec, pctx, funcs["xdot_chart"],
+    plant_fns, plant_entry = build_plant_function(spec, pctx, funcs["xdot_chart"],
                                                  funcs["outputs_chart"])
 
     out_root.mkdir(parents=True, exist_ok=True)
@@ -150,7 +150,7 @@ def build(
         for fname, text in c_files.items():
             (tmp / fname).write_text(text)
         casadi_paths = write_functions(funcs, tmp, spec.name)
-        casadi_paths.append(write_plant_function(plant_fn, tmp, spec.name))
+        casadi_paths += write_plant_function(plant_fns, tmp, spec.name)
         files = sorted([*c_files, *(p.name for p in casadi_paths), "summary.md"])
         manifest = {
             "name": spec.name,
@@ -189,7 +189,8 @@ def build(
             },
             "casadi_nodes": {k: int(f.n_nodes()) for k, f in funcs.items()},
             "casadi_instructions": {k: int(f.n_instructions()) for k, f in funcs.items()},
-            "plant_casadi_instructions": int(plant_fn.n_instructions()),
+            "plant_casadi_instructions": {k: int(f.n_instructions())
+                                          for k, f in plant_fns.items()},
             "code_bytes": {fname: len(text.encode()) for fname, text in c_files.items()},
             "c_function_bytes": {**c_function_sizes(c_files[f"{spec.name}_model.c"]),
                                  **c_function_sizes(c_files[f"{spec.name}_plant.c"])},

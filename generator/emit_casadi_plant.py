@@ -16,7 +16,8 @@ and TVC, the model's xdot (the generated <name>_xdot_chart). Laws' parameters, w
   c_theta_<mode>         [N m s/rad] constant damping added (0)
   laws_held              0: the settling acceleration a_x of every tank and the hold torques of
                          suppressed pendula are live, from the model's outputs at (z, u) with
-                         the hinge torques less their damping and hold terms (default);
+                         the external hinge torques only and without the CoM override (what
+                         a C plant initialised at (z, u) reads at its first update) (default);
                          1: the C plant's step-start values, the next parameters
   a_axial_<tank>         [m/s2] a_x the laws read when laws_held (0)
   tau_hold_{y,z}_<mode>  [N m] hold torques when laws_held (0)
@@ -54,6 +55,7 @@ from slosh.generator.table_eval import Table, correlation_damping, table_eval
 __all__ = ["FILE_SUFFIX", "build_plant_function", "parameters", "write_plant_function"]
 
 FILE_SUFFIX = "_plant_xdot.casadi"
+OUTPUTS_SUFFIX = "_plant_outputs.casadi"
 OPS = L.CASADI
 KIND = {0: "propellant", 1: "oxidizer", 2: "fuel"}
 
@@ -100,8 +102,12 @@ def parameters(spec: VehicleSpec, pctx: dict) -> tuple[list[str], list[float], l
 
 
 def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
-                         outputs_chart: ca.Function) -> tuple[ca.Function, dict]:
-    """The plant's derivatives as an SX function and its manifest entry (names, defaults)."""
+                         outputs_chart: ca.Function, debug: dict | None = None
+                         ) -> tuple[dict[str, ca.Function], dict]:
+    """The plant's derivatives ("xdot": (z, u, p) -> zdot) and outputs ("outputs": (z, u, p)
+    -> y: the model's outputs, thrust, flows, suppression, the laws' a_x, damping ratios,
+    damping coefficients C_theta (+ the suppression's) and hold torques) as SX functions, and
+    their manifest entry (names, defaults)."""
     lay = build_layout(spec)
     nx, nm, nt = pctx["nx"], pctx["nm"], pctx["nt"]
     z_names, u_names = pctx["z_names"], pctx["u_names"]
@@ -263,15 +269,20 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
 
     held = pi["laws_held"] >= 0.5 if modes else None
     if modes:
-        # live accelerations: outputs with the hinge torques less damping and hold
-        y_live = outputs_chart(xv, ca.vertcat(*torques([0.0] * nm, [(0.0, 0.0)] * nm)),
-                               pv_model, chart)
+        # live accelerations: the model's outputs with the external hinge torques only
+        u_ext = list(u_model)
+        for md in modes:
+            u_ext[md["tau"][0]] = ui[f"tau_y_ext_{md['tag']}"]
+            u_ext[md["tau"][1]] = ui[f"tau_z_ext_{md['tag']}"]
+        # and the parameters without the CoM override (as the C's evaluation before the
+        # suppression it applies to)
+        y_live = outputs_chart(xv, ca.vertcat(*u_ext), ca.vertcat(*p_laws), chart)
         a_lt = [ca.if_else(held, pi[f"a_axial_{lt['name']}"], y_live[lt["accel_y"]])
                 for lt in ltanks]
         a_lt = [ca.fmax(a, 0.0) for a in a_lt]
         f_S = [y_live[i] for i in pctx["i_f"]]
         dw = [y_live[i] for i in pctx["i_dw"]]
-    c_theta, hold = [], []
+    c_theta, hold, gammas = [], [], []
     for md in modes:
         tag, k = md["tag"], md["tank"]
         sup = suppressed[md["ltank"]]
@@ -281,6 +292,7 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         tt = pctx["tank_table"][k]["table"]
         corr = correlation_damping(tables[tt], a, m[k], OPS) if tt >= 0 else 0.0
         gamma = ca.if_else(ratio >= 0.0, ratio, corr)
+        gammas.append(gamma)
         c_law = L.damping_coefficient(gamma, mass, length, a, OPS) + pi[f"c_theta_{tag}"]
         c_theta.append(ca.if_else(sup, 0.0, c_law))
         fr = pctx["frames"][k]
@@ -294,14 +306,37 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
     xdot = xdot_chart(xv, uv, pv_model, chart)
     dz = ca.vertcat(xdot, *mdot)
     fn = ca.Function(f"{spec.name}_plant_xdot", [z, u, p], [dz], ["z", "u", "p"], ["zdot"])
+    # outputs: the model's (with the laws' torques) and the laws' quantities
+    y_names = list(lay.outputs) + [f"F_thrust_S_{c}" for c in "xyz"]
+    y_names += [f"T_thrust_S_{c}" for c in "xyz"] + ["thrust_total"]
+    y_names += [f"mdot_{t.name}" for t in spec.tanks]
+    y_names += [f"suppressed_{lt['name']}" for lt in ltanks]
+    y_names += [f"a_law_{lt['name']}" for lt in ltanks]
+    tags = [md["tag"] for md in modes]
+    y_names += [f"gamma_{t}" for t in tags] + [f"c_theta_{t}" for t in tags]
+    for t in tags:
+        y_names += [f"tau_hold_y_{t}", f"tau_hold_z_{t}"]
+    y_model = outputs_chart(xv, uv, pv_model, chart)
+    y = [y_model[i] for i in range(len(lay.outputs))] + F + T
+    y.append(ca.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]))
+    y += mdot + suppressed + (a_lt if modes else []) + gammas
+    y += [c_theta[j] + coeffs[j][1] for j in range(nm)]
+    y += [v for pair in hold for v in pair]
+    fy = ca.Function(f"{spec.name}_plant_outputs", [z, u, p], [ca.vertcat(*y)],
+                     ["z", "u", "p"], ["y"])
+    if debug is not None:  # the intermediate expressions, for tests
+        debug.update(locals())
     z0 = list(initial_state(spec)) + [float(v) for v in pctx["initial_masses"]]
-    entry = {"file": f"{spec.name}{FILE_SUFFIX}", "states": list(z_names),
-             "inputs": list(u_names), "params": p_names, "p_nominal": p_values, "z0": z0,
-             "empty_kg": EMPTY}
-    return fn, entry
+    entry = {"file": f"{spec.name}{FILE_SUFFIX}", "outputs_file": f"{spec.name}{OUTPUTS_SUFFIX}",
+             "states": list(z_names), "inputs": list(u_names), "params": p_names,
+             "outputs": y_names, "p_nominal": p_values, "z0": z0, "empty_kg": EMPTY}
+    return {"xdot": fn, "outputs": fy}, entry
 
 
-def write_plant_function(fn: ca.Function, out_dir: Path, name: str) -> Path:
-    path = out_dir / f"{name}{FILE_SUFFIX}"
-    fn.save(str(path))
-    return path
+def write_plant_function(fns: dict[str, ca.Function], out_dir: Path, name: str) -> list[Path]:
+    paths = []
+    for suffix, fn in ((FILE_SUFFIX, fns["xdot"]), (OUTPUTS_SUFFIX, fns["outputs"])):
+        path = out_dir / f"{name}{suffix}"
+        fn.save(str(path))
+        paths.append(path)
+    return paths

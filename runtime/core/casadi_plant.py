@@ -2,6 +2,7 @@
 
     plant = load("alina_like")
     zdot = plant.f(plant.z0, u, plant.p_nominal)      # casadi.Function (z, u, p) -> zdot
+    y = plant.g(plant.z0, u, plant.p_nominal)         # outputs (z, u, p) -> y (y_names)
     plant.index("u", "throttle_main")
 
 z: the C plant's state (model state, then liquid masses), u: the C plant's inputs (same names
@@ -37,10 +38,13 @@ class CasadiPlant:
     p_names: tuple[str, ...]
     p_nominal: np.ndarray
     z0: np.ndarray
+    g: ca.Function  # (z, u, p) -> y, the outputs named y_names
+    y_names: tuple[str, ...]
 
     def index(self, kind: str, name: str) -> int:
-        """Position of `name` in the vector `kind` ('z', 'u' or 'p')."""
-        names = {"z": self.z_names, "u": self.u_names, "p": self.p_names}[kind]
+        """Position of `name` in the vector `kind` ('z', 'u', 'p' or 'y')."""
+        names = {"z": self.z_names, "u": self.u_names, "p": self.p_names,
+                 "y": self.y_names}[kind]
         try:
             return names.index(name)
         except ValueError:
@@ -70,8 +74,10 @@ def load(what: str | Path) -> CasadiPlant:
         raise ModelError(f"{folder}: generated before the plant's CasADi function existed; "
                          "regenerate it with `python -m generator build`")
     f = ca.Function.load(str(folder / info["file"]))
+    g = ca.Function.load(str(folder / info["outputs_file"]))
     return CasadiPlant(name=manifest["name"], folder=folder, f=f,
                        z_names=tuple(info["states"]), u_names=tuple(info["inputs"]),
                        p_names=tuple(info["params"]),
                        p_nominal=np.array(info["p_nominal"], dtype=float),
-                       z0=np.array(info["z0"], dtype=float))
+                       z0=np.array(info["z0"], dtype=float), g=g,
+                       y_names=tuple(info["outputs"]))

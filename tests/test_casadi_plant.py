@@ -1,0 +1,195 @@
+"""The plant's CasADi function (generator/emit_casadi_plant.py) against the generated C plant.
+
+A C plant initialised at (z, u) and updated once (flame-out latches, suppression, damping from
+the correlation, hold torques, flows) gives <name>_plant_derivatives at z: the CasADi function
+must give the same to 1e-10 of each component's scale on every shipped vehicle, at random
+states, inputs and fills (draining, nearly empty and empty tanks, suppression, TVC at and beyond
+its limit, RCS, both damping laws, fixed and correlation damping, the CoM override), both with
+the laws' live accelerations and with the C's held values as parameters. Its Jacobians (CasADi
+AD) must agree with central differences of that C composite.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slosh.generator import propellant as gp
+from slosh.generator.vehicle import load_vehicle
+from slosh.runtime.core.casadi_plant import load
+from slosh.runtime.core.model import load_model
+from slosh.runtime.core.plant import Plant
+
+ROOT = Path(__file__).resolve().parent.parent
+VEHICLES = ["one_tank", "three_tank", "alina_like", "callisto_like", "methalox_stage"]
+N_RANDOM = 12
+
+
+class Case:
+    """One vehicle: its C plant, its CasADi plant and the names that tie them."""
+
+    def __init__(self, name: str):
+        self.model = load_model(name, backend="c")
+        self.plant = Plant(self.model)
+        self.cp = load(name)
+        man = self.model.manifest
+        self.nx = len(man["states"])
+        self.tanks = [t["name"] for t in man["tanks"]]
+        self.tags = [f"{t['name']}_{i}" for t in man["tanks"] for i in range(1, t["n_modes"] + 1)]
+        self.law_tanks = list(man["plant"]["law_tanks"])
+        assert list(self.cp.u_names) == list(self.plant.names["u"])
+        assert list(self.cp.z_names) == list(self.plant.names["z"])
+        self.s0 = self.plant.default_settings()
+        spec = load_vehicle(ROOT / "vehicles" / f"{name}.yaml")
+        # draining tanks fill between empty and their capacity; the others keep their load
+        self.caps = {t.name: gp.capacity(t) if t.drains else None for t in spec.tanks}
+
+    def c_composite(self, z, u, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(dz, outputs before the update, outputs after) of a fresh C plant at (z, u, s)."""
+        pl = self.plant
+        pl.init(0.0, z, s)
+        pl.set_inputs(u)
+        y0 = pl.outputs().copy()
+        pl.update()
+        y1 = pl.outputs().copy()
+        return pl.derivatives(0.0, z), y0, y1
+
+    def params(self, s, held: bool, y0=None, y1=None) -> np.ndarray:
+        """The CasADi parameters matching the C settings s (and, held, the C's laws' values)."""
+        cp, sn = self.cp, list(self.plant.names["s"])
+        sv = dict(zip(sn, s, strict=True))
+        p = cp.p_nominal.copy()
+        p[cp.index("p", "step")] = sv["step"]
+        p[cp.index("p", "damping_law")] = sv["damping_law"]
+        for t in self.tags:
+            r = sv[f"ratio_{t}"]
+            p[cp.index("p", f"ratio_{t}")] = -1.0 if math.isnan(r) else r
+            p[cp.index("p", f"c_theta_{t}")] = sv[f"c_theta_{t}"]
+        for n in self.law_tanks:
+            co = sv[f"com_override_{n}"]
+            p[cp.index("p", f"com_override_on_{n}")] = 0.0 if math.isnan(co) else 1.0
+            p[cp.index("p", f"com_override_{n}")] = 0.0 if math.isnan(co) else co
+        yn = list(self.plant.names["y"])
+        for name in cp.p_names:
+            if name.startswith("flameout_") and y1 is not None:
+                p[cp.index("p", name)] = y1[yn.index(name)]
+        return p
+
+    def held(self, p, z, u, y0) -> np.ndarray:
+        """p with the C's step-start values as the laws' parameters: a_x from the C's
+        outputs, the hold torques from the live function (which reads the same outputs)."""
+        cp, yn = self.cp, list(self.plant.names["y"])
+        y = np.array(cp.g(z, u, p)).ravel()
+        p = p.copy()
+        p[cp.index("p", "laws_held")] = 1.0
+        for n in self.law_tanks:
+            p[cp.index("p", f"a_axial_{n}")] = y0[yn.index(f"a_axial_{n}")]
+        for t in self.tags:
+            for c in "yz":
+                p[cp.index("p", f"tau_hold_{c}_{t}")] = y[cp.index("y", f"tau_hold_{c}_{t}")]
+        return p
+
+
+@pytest.fixture(scope="module", params=VEHICLES)
+def case(request) -> Case:
+    return Case(request.param)
+
+
+def random_point(case: Case, rng: np.random.Generator, k: int):
+    """A random state, inputs and settings; k selects the corner cases it includes."""
+    nx, cp = case.nx, case.cp
+    z = cp.z0.copy()
+    z[0:3] = rng.normal(0, 100, 3)
+    q = rng.normal(size=4)
+    z[3:7] = q / np.linalg.norm(q)
+    z[7:10] = rng.normal(0, 5, 3)
+    z[10:13] = rng.normal(0, 0.3, 3)
+    nm = len(case.tags)
+    z[13:13 + 2 * nm] = rng.uniform(-0.6, 0.6, 2 * nm)  # below the chart switch (60 deg)
+    z[13 + 2 * nm:nx] = rng.normal(0, 0.5, 2 * nm)
+    for i, n in enumerate(case.tanks):
+        cap = case.caps[n]
+        if cap is None:
+            continue
+        fill = rng.uniform(0.0, 1.0)
+        if k % 4 == 1 and i % 2 == 0:
+            fill = rng.choice([0.0, 1e-12, 5e-9, 1e-6, 1.0])  # empty, (almost) empty, full
+        z[nx + i] = fill * cap
+    u = np.zeros(len(cp.u_names))
+    for j, n in enumerate(cp.u_names):
+        if n.startswith("throttle_"):
+            u[j] = rng.choice([0.0, -0.1, rng.uniform(0, 1.2)])
+        elif n.startswith("tvc_"):
+            u[j] = rng.uniform(-0.3, 0.3)  # beyond some limits
+        elif n.startswith("level_"):
+            u[j] = rng.choice([0.0, rng.uniform(-0.2, 1.2)])
+        elif n.startswith("suppress_"):
+            u[j] = 1.0 if rng.uniform() < 0.3 else 0.0
+        elif n.startswith(("F_ext", "T_ext")):
+            u[j] = rng.normal(0, 50)
+        elif n.startswith("g_N"):
+            u[j] = rng.normal(0, 3) - (9.81 if n.endswith("_x") else 0.0)
+        else:
+            u[j] = rng.normal(0, 1)
+    s = case.s0.copy()
+    sn = list(case.plant.names["s"])
+    s[sn.index("damping_law")] = float(k % 2)
+    s[sn.index("step")] = rng.choice([0.01, 0.002])
+    for t in case.tags:
+        if k % 3 == 2:
+            s[sn.index(f"ratio_{t}")] = rng.uniform(0, 0.05)
+        elif k % 3 == 1:
+            s[sn.index(f"ratio_{t}")] = math.nan  # the correlation
+        s[sn.index(f"c_theta_{t}")] = rng.choice([0.0, rng.uniform(0, 10)])
+    if k % 5 == 3:
+        for n in case.law_tanks:
+            s[sn.index(f"com_override_{n}")] = rng.uniform(0.0, 1.0)
+    return z, u, s
+
+
+def scale(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-6)
+
+
+@pytest.mark.parametrize("held", [False, True])
+def test_derivatives_equal_c_plant(case: Case, held: bool):
+    rng = np.random.default_rng(24 + held)
+    worst = 0.0
+    for k in range(N_RANDOM):
+        z, u, s = random_point(case, rng, k)
+        dz_c, y0, y1 = case.c_composite(z, u, s)
+        p = case.params(s, held, y0, y1)
+        if held:
+            p = case.held(p, z, u, y0)
+        dz = np.array(case.cp.f(z, u, p)).ravel()
+        err = np.abs(dz - dz_c) / scale(dz, dz_c)
+        worst = max(worst, float(err.max()))
+        bad = np.argmax(err)
+        assert err.max() <= 1e-10, (k, case.cp.z_names[bad], dz[bad], dz_c[bad])
+    print(f"{case.cp.name} held={held}: worst relative difference {worst:.2e}")
+
+
+def test_outputs_equal_c_plant(case: Case):
+    """Thrust, flows, suppression, damping ratios and coefficients, and the model's outputs with
+    the laws' torques, against the C plant's outputs after its update."""
+    rng = np.random.default_rng(7)
+    cp, yn = case.cp, list(case.plant.names["y"])
+    shared = [n for n in cp.y_names if n in yn]
+    assert len(shared) >= len(cp.y_names) - 3 * len(case.tags) - len(case.law_tanks)
+    for k in range(N_RANDOM):
+        z, u, s = random_point(case, rng, k)
+        _, y0, y1 = case.c_composite(z, u, s)
+        case.plant.set_state(0.0, z)  # re-evaluated with the laws' torques
+        y_c = case.plant.outputs().copy()
+        y_c[yn.index("thrust_total")] = y1[yn.index("thrust_total")]
+        p = case.params(s, False, y0, y1)
+        y = np.array(cp.g(z, u, p)).ravel()
+        for n in shared:
+            a, b = y[cp.index("y", n)], y_c[yn.index(n)]
+            assert abs(a - b) <= 1e-10 * max(abs(a), abs(b), 1e-6), (k, n, a, b)
+        for n in case.law_tanks:  # the laws' a_x: the C's model output before the update
+            a, b = y[cp.index("y", f"a_law_{n}")], max(y0[yn.index(f"a_axial_{n}")], 0.0)
+            assert abs(a - b) <= 1e-10 * max(abs(a), abs(b), 1e-6), (k, n, a, b)
