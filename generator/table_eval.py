@@ -24,7 +24,8 @@ __all__ = ["Table", "correlation_damping", "table_eval"]
 SHAPE_NONE, SHAPE_CYLINDER, SHAPE_SPHERE, SHAPE_CAPSULE, SHAPE_SLICES = range(5)
 SLICE_LEN, RING_LEN, TD_HEADER, MAX_MODES = 18, 3, 7, 3
 M0_FLOOR = 1e-9
-NEWTON_ITERATIONS = 40  # symbolic: fixed count (the C stops when the step is below 4e-16)
+NEWTON_ITERATIONS = 64  # symbolic: a fixed count (the C stops at a step below 4e-16; bisection
+# alone, where the slope vanishes at a full dome, gets there within 2^-52 in 52 halvings)
 PI = math.pi
 
 
@@ -408,6 +409,8 @@ def table_eval(tb: Table, m, ops: Ops = FLOAT) -> tuple[list, list, list]:
         q1 = q1 + (mi1[i] * bob[i] + mi[i] * bob1[i])
         q2 = q2 + ((mi2[i] * bob[i] + 2.0 * mi1[i] * bob1[i]) + mi[i] * bob2[i])
     p, p1, p2 = big_s - q, big_s1 - q1, big_s2 - q2
+    if not ops.symbolic and m0 == 0.0:  # m == 0: the empty tank below
+        m0 = 1.0
     h0 = p / m0
     h01 = (p1 - h0 * m01) / m0
     h02 = (p2 - 2.0 * h01 * m01 - h0 * m02) / m0

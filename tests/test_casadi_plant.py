@@ -48,13 +48,26 @@ class Case:
         self.caps = {t.name: gp.capacity(t) if t.drains else None for t in spec.tanks}
 
     def c_composite(self, z, u, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(dz, outputs before the update, outputs after) of a fresh C plant at (z, u, s)."""
-        pl = self.plant
-        pl.init(0.0, z, s)
-        pl.set_inputs(u)
-        y0 = pl.outputs().copy()
-        pl.update()
-        y1 = pl.outputs().copy()
+        """(dz, outputs before the update, outputs after) of a fresh C plant at (z, u, s).
+
+        A propulsor whose feed holds no liquid at z is off in the CasADi function; the C plant
+        latches its flame-out at the update, after the evaluation its laws read: the same
+        plant in continuous time is the C plant with that propulsor's commands at zero."""
+        pl, yn = self.plant, list(self.plant.names["y"])
+        u = np.array(u, dtype=float)
+        for _ in range(2):
+            pl.init(0.0, z, s)
+            pl.set_inputs(u)
+            y0 = pl.outputs().copy()
+            pl.update()
+            y1 = pl.outputs().copy()
+            out = [n[len("flameout_"):] for n in yn
+                   if n.startswith("flameout_") and y1[yn.index(n)] == 1.0]
+            cmds = [i for i, n in enumerate(self.cp.u_names)
+                    if any(n == f"throttle_{o}" or n.startswith(f"level_{o}_") for o in out)]
+            if not np.any(u[cmds]):
+                break
+            u[cmds] = 0.0
         return pl.derivatives(0.0, z), y0, y1
 
     def params(self, s, held: bool, y0=None, y1=None) -> np.ndarray:
@@ -150,8 +163,16 @@ def random_point(case: Case, rng: np.random.Generator, k: int):
     return z, u, s
 
 
-def scale(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-6)
+def scale(case: Case, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per component, the largest magnitude of its block (position, attitude, velocity, angular
+    velocity, pendulum angles, their rates, liquid masses) in either vector, floored."""
+    nx, nm = case.nx, len(case.tags)
+    bounds = [0, 3, 7, 10, 13, 13 + 2 * nm, nx, nx + len(case.tanks)]
+    out = np.empty_like(a)
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+        if hi > lo:
+            out[lo:hi] = max(np.abs(a[lo:hi]).max(), np.abs(b[lo:hi]).max(), 1e-6)
+    return out
 
 
 @pytest.mark.parametrize("held", [False, True])
@@ -165,7 +186,7 @@ def test_derivatives_equal_c_plant(case: Case, held: bool):
         if held:
             p = case.held(p, z, u, y0)
         dz = np.array(case.cp.f(z, u, p)).ravel()
-        err = np.abs(dz - dz_c) / scale(dz, dz_c)
+        err = np.abs(dz - dz_c) / scale(case, dz, dz_c)
         worst = max(worst, float(err.max()))
         bad = np.argmax(err)
         assert err.max() <= 1e-10, (k, case.cp.z_names[bad], dz[bad], dz_c[bad])
