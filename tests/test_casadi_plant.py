@@ -25,7 +25,8 @@ from slosh.runtime.core.plant import Plant
 
 ROOT = Path(__file__).resolve().parent.parent
 VEHICLES = ["one_tank", "three_tank", "alina_like", "callisto_like", "methalox_stage"]
-N_RANDOM = 12
+N_RANDOM = 60
+VEC = ("_x", "_y", "_z")
 
 
 class Case:
@@ -208,9 +209,90 @@ def test_outputs_equal_c_plant(case: Case):
         y_c[yn.index("thrust_total")] = y1[yn.index("thrust_total")]
         p = case.params(s, False, y0, y1)
         y = np.array(cp.g(z, u, p)).ravel()
-        for n in shared:
+        for n in shared:  # vectors: relative to their largest component
             a, b = y[cp.index("y", n)], y_c[yn.index(n)]
-            assert abs(a - b) <= 1e-10 * max(abs(a), abs(b), 1e-6), (k, n, a, b)
+            group = [m for m in shared if m[:-2] == n[:-2]] if n[-2:] in VEC else [n]
+            sc = max(max(abs(y[cp.index("y", m)]), abs(y_c[yn.index(m)])) for m in group)
+            assert abs(a - b) <= 1e-10 * max(sc, 1e-6), (k, n, a, b)
         for n in case.law_tanks:  # the laws' a_x: the C's model output before the update
             a, b = y[cp.index("y", f"a_law_{n}")], max(y0[yn.index(f"a_axial_{n}")], 0.0)
             assert abs(a - b) <= 1e-10 * max(abs(a), abs(b), 1e-6), (k, n, a, b)
+
+
+def smooth_point(case: Case, rng: np.random.Generator):
+    """A random point away from every switch of the laws (fills inside the table, commands
+    inside their ranges, no flame-out), where the derivatives are defined."""
+    z, u, s = random_point(case, rng, 0)
+    nx = case.nx
+    for i, n in enumerate(case.tanks):
+        if case.caps[n] is not None:
+            z[nx + i] = rng.uniform(0.1, 0.9) * case.caps[n]
+    for j, n in enumerate(case.cp.u_names):
+        if n.startswith(("throttle_", "level_")):
+            u[j] = rng.uniform(0.5, 0.9)
+        elif n.startswith("tvc_"):
+            u[j] = rng.uniform(-0.02, 0.02)
+    sn = list(case.plant.names["s"])
+    for t in case.tags:
+        s[sn.index(f"ratio_{t}")] = math.nan  # the correlation, a function of a_x and m
+    return z, u, s
+
+
+def jacobian_difference(case: Case, wrt: str, z, u, s, p) -> tuple[float, str]:
+    """Worst difference between CasADi's d(dz/dt)/d(wrt) at (z, u, p) and central differences
+    of the C composite at (z, u, s) (a fresh plant at every point: the laws re-evaluated), per
+    column relative to its block scale, less the differences' rounding (1e-13 of dz/dt's
+    block scale over the step). Steps: 1e-4 of each variable's scale; the attitude moves along
+    the unit sphere (the C plant normalises the quaternion)."""
+    import casadi as ca
+
+    cp, nx = case.cp, case.nx
+    zs, us = ca.SX.sym("z", len(z)), ca.SX.sym("u", len(u))
+    J = ca.Function("J", [zs, us], [ca.jacobian(cp.f(zs, us, p), zs if wrt == "z" else us)])
+    Jv = np.array(J(z, u))
+    base = z if wrt == "z" else u
+    names = cp.z_names if wrt == "z" else cp.u_names
+    directions = []
+    for j in range(len(base)):
+        if wrt == "z" and 3 <= j < 7:
+            continue
+        e = np.zeros(len(base))
+        e[j] = 1.0
+        h = 1e-4 * max(abs(base[j]), 1.0)
+        if wrt == "z" and j >= nx and case.caps[case.tanks[j - nx]]:
+            h = 1e-4 * case.caps[case.tanks[j - nx]]
+        directions.append((names[j], e, h))
+    if wrt == "z":  # three tangent directions of the unit quaternion
+        q = z[3:7]
+        for k, t in enumerate(np.eye(4)[:3]):
+            e = np.zeros(len(z))
+            e[3:7] = t - q * (q @ t)
+            directions.append((f"q tangent {k}", e / np.linalg.norm(e), 1e-4))
+    f0 = case.c_composite(z, u, s)[0]
+    worst, where = 0.0, ""
+    for label, e, h in directions:
+        args = [(z + h * e, u), (z - h * e, u)] if wrt == "z" else [(z, u + h * e), (z, u - h * e)]
+        fp, fm = (case.c_composite(a, b, s)[0] for a, b in args)
+        fd = (fp - fm) / (2 * h)
+        ad = Jv @ e
+        noise = 1e-13 * scale(case, f0, f0) / h
+        err = np.maximum(np.abs(fd - ad) - noise, 0.0) / scale(case, fd, ad)
+        if err.max() > worst:
+            worst, where = float(err.max()), f"{label} -> {cp.z_names[int(np.argmax(err))]}"
+    return worst, where
+
+
+@pytest.mark.parametrize("wrt", ["z", "u"])
+def test_jacobian_against_c_differences(case: Case, wrt: str):
+    """The Jacobians agree with the C plant's central differences to 1e-5 of their scale; the
+    same check rejects the Jacobian of a slightly wrong vehicle."""
+    rng = np.random.default_rng(5)
+    z, u, s = smooth_point(case, rng)
+    p = case.params(s, False)
+    worst, where = jacobian_difference(case, wrt, z, u, s, p)
+    print(f"{case.cp.name} d/d{wrt}: worst {worst:.2e} at {where}")
+    assert worst <= 1e-5, where
+    if wrt == "u":  # the check sees a Jacobian 1e-3 off: the dry mass 0.1 % off
+        wrong = p.copy()
+        wrong[case.cp.index("p", "m_dry")] *= 1.001
+        assert jacobian_difference(case, wrt, z, u, s, wrong)[0] > 1e-4
