@@ -190,6 +190,7 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         if idx >= 0:
             p_model[idx] = p[j]
     tables = [Table(tb["ti"], [float(v) for v in tb["td"]]) for tb in pctx["tables"]]
+    table_fns = [_table_functions(tb) for tb in tables]  # built once, inlined per tank
     slots = pctx["slots"]
     values = [None] * len(slots)
     d1s = [None] * len(slots)
@@ -198,7 +199,9 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         if tt["table"] < 0:
             continue
         mc = ca.fmax(m[k], 0.0)
-        v, d1, d2 = table_eval(tables[tt["table"]], mc, OPS)
+        nv = 3 + 3 * tables[tt["table"]].n
+        out = table_fns[tt["table"]][0](mc)
+        v, d1, d2 = ([out[i][j] for j in range(nv)] for i in range(3))
         for j in range(len(v)):
             values[tt["slot0"] + j], d1s[tt["slot0"] + j], d2s[tt["slot0"] + j] = v[j], d1[j], d2[j]
     for i, s in enumerate(slots):
@@ -283,6 +286,7 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         f_S = [y_live[i] for i in pctx["i_f"]]
         dw = [y_live[i] for i in pctx["i_dw"]]
     c_theta, hold, gammas = [], [], []
+    corr_of: dict[int, object] = {}
     for md in modes:
         tag, k = md["tag"], md["tank"]
         sup = suppressed[md["ltank"]]
@@ -290,7 +294,9 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         a = a_lt[md["ltank"]]
         ratio = pi[f"ratio_{tag}"]
         tt = pctx["tank_table"][k]["table"]
-        corr = correlation_damping(tables[tt], a, m[k], OPS) if tt >= 0 else 0.0
+        if tt >= 0 and k not in corr_of:  # one ratio per tank (every mode uses it)
+            corr_of[k] = table_fns[tt][1](a, m[k])
+        corr = corr_of.get(k, 0.0)
         gamma = ca.if_else(ratio >= 0.0, ratio, corr)
         gammas.append(gamma)
         c_law = L.damping_coefficient(gamma, mass, length, a, OPS) + pi[f"c_theta_{tag}"]
@@ -331,6 +337,16 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
              "states": list(z_names), "inputs": list(u_names), "params": p_names,
              "outputs": y_names, "p_nominal": p_values, "z0": z0, "empty_kg": EMPTY}
     return {"xdot": fn, "outputs": fy}, entry
+
+
+def _table_functions(tb: Table) -> tuple[ca.Function, ca.Function]:
+    """SX functions of one packed table: m -> (values, d/dm, d2/dm2) and (a, m) -> the
+    smooth-wall correlation's damping ratio."""
+    m, a = ca.SX.sym("m"), ca.SX.sym("a")
+    v, d1, d2 = table_eval(tb, m, OPS)
+    values = ca.Function("table", [m], [ca.vertcat(*v), ca.vertcat(*d1), ca.vertcat(*d2)])
+    gamma = ca.Function("correlation", [a, m], [correlation_damping(tb, a, m, OPS)])
+    return values, gamma
 
 
 def write_plant_function(fns: dict[str, ca.Function], out_dir: Path, name: str) -> list[Path]:

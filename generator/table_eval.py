@@ -24,8 +24,11 @@ __all__ = ["Table", "correlation_damping", "table_eval"]
 SHAPE_NONE, SHAPE_CYLINDER, SHAPE_SPHERE, SHAPE_CAPSULE, SHAPE_SLICES = range(5)
 SLICE_LEN, RING_LEN, TD_HEADER, MAX_MODES = 18, 3, 7, 3
 M0_FLOOR = 1e-9
-NEWTON_ITERATIONS = 64  # symbolic: a fixed count (the C stops at a step below 4e-16; bisection
-# alone, where the slope vanishes at a full dome, gets there within 2^-52 in 52 halvings)
+# Symbolic Newton: a fixed count (the C stops at a step below 4e-16), beyond what the C takes:
+# slices, where the slope vanishes at a full dome, bisect to 2^-52 in 52 halvings; a spherical
+# cap takes up to 54 iterations (median 5) over a sphere's fills.
+NEWTON_ITERATIONS = 64
+CAP_NEWTON_ITERATIONS = 64
 PI = math.pi
 
 
@@ -101,13 +104,19 @@ def _interval_weights(xb: np.ndarray, x, ops: Ops):
 
 def _pick(sel, values: np.ndarray):
     """values[i] of the selected interval (values along the first axis)."""
+    return _pick_many(sel, np.asarray(values)[:, None])[0]
+
+
+def _pick_many(sel, values: np.ndarray) -> list:
+    """Rows values[i, :] of the selected interval, as a list (one-hot weights: a product
+    with exact zeros, so the picked values are exact)."""
     if isinstance(sel, int):
-        return float(values[sel])
-    out = 0.0
-    for wi, v in zip(sel, values, strict=True):
-        if v != 0.0:
-            out = out + wi * float(v)
-    return out
+        return [float(v) for v in values[sel]]
+    import casadi as ca
+
+    w = ca.vertcat(*sel)
+    out = ca.mtimes(ca.DM(np.ascontiguousarray(values.T)), w)
+    return [out[k] for k in range(values.shape[1])]
 
 
 def _ppoly(xb: np.ndarray, c: np.ndarray, x, ops: Ops, derivs: bool) -> tuple[list, list, list]:
@@ -117,8 +126,10 @@ def _ppoly(xb: np.ndarray, c: np.ndarray, x, ops: Ops, derivs: bool) -> tuple[li
     s2 = s * s
     s3 = s2 * s
     v, d1, d2 = [], [], []
-    for j in range(c.shape[2]):
-        c0, c1, c2, c3 = (_pick(sel, c[k, :, j]) for k in range(4))
+    ncol = c.shape[2]
+    picked = _pick_many(sel, np.concatenate([c[k] for k in range(4)], axis=1))
+    for j in range(ncol):
+        c0, c1, c2, c3 = (picked[k * ncol + j] for k in range(4))
         v.append(((0.0 + c3) + c2 * s + c1 * s2) + c0 * s3)
         if derivs:
             d1.append(((0.0 + c2) + c1 * s * 2.0) + c0 * s2 * 3.0)
@@ -150,7 +161,7 @@ def _cap_volume(r, d):
     return PI * d * d * (3.0 * r - d) / 3.0
 
 
-def _newton(f_and_slope, start, lo, hi, scale_tol, ops: Ops):
+def _newton(f_and_slope, start, lo, hi, scale_tol, ops: Ops, iterations: int = NEWTON_ITERATIONS):
     """The safeguarded Newton loop of tables.c (cap_depth, slices_depth): f_and_slope(t) ->
     (f, slope); bracket [lo, hi]; stop when the step or the bracket is below scale_tol(t)."""
     t = start
@@ -171,7 +182,7 @@ def _newton(f_and_slope, start, lo, hi, scale_tol, ops: Ops):
                 break
         return t
     done = 0
-    for _ in range(NEWTON_ITERATIONS):
+    for _ in range(iterations):
         f, slope = f_and_slope(t)
         hi_n = ops.if_else(f > 0.0, t, hi)
         lo_n = ops.if_else(f > 0.0, lo, t)
@@ -200,7 +211,7 @@ def _cap_depth(r: float, volume, ops: Ops):
     def fs(d):
         return _cap_volume(r, d) - v, PI * d * (2.0 * r - d)
 
-    d = _newton(fs, start, 0.0, 2.0 * r, lambda nxt, hi: 4e-16 * nxt, ops)
+    d = _newton(fs, start, 0.0, 2.0 * r, lambda nxt, hi: 4e-16 * nxt, ops, CAP_NEWTON_ITERATIONS)
     if not ops.symbolic:
         return 0.0 if v <= 0.0 else (2.0 * r if v >= total else d)
     return ops.if_else(v <= 0.0, 0.0, ops.if_else(v >= total, 2.0 * r, d))
@@ -304,7 +315,7 @@ def _slice_rows(sl: np.ndarray, z, ops: Ops, key_col: int, strict: bool):
 
 def _row_horner(sel, sl: np.ndarray, cols: slice, x):
     """horner(row + cols) of the selected row."""
-    coeffs = [_pick(sel, sl[:, j]) for j in range(cols.start, cols.stop)]
+    coeffs = _pick_many(sel, sl[:, cols])
     r = coeffs[-1]
     for k in range(len(coeffs) - 2, -1, -1):
         r = coeffs[k] + r * x

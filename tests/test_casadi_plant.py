@@ -296,3 +296,44 @@ def test_jacobian_against_c_differences(case: Case, wrt: str):
         wrong = p.copy()
         wrong[case.cp.index("p", "m_dry")] *= 1.001
         assert jacobian_difference(case, wrt, z, u, s, wrong)[0] > 1e-4
+
+
+@pytest.mark.parametrize("name", ["alina_like", "callisto_like", "methalox_stage"])
+def test_tables_symbolic_equal_numeric(name: str):
+    """generator/table_eval.py on the packed tables: for numbers it is ParameterTable.evaluate
+    (the Python the C port mirrors) to the bit; as CasADi expressions, its numbers to 1e-12
+    (values, first and second mass derivatives, the smooth-wall correlation), from empty to
+    full, at the edges of the tables' pieces and near empty."""
+    import casadi as ca
+
+    from slosh.generator.plant import plant_context
+    from slosh.generator.plant_laws import CASADI, FLOAT
+    from slosh.generator.table_eval import Table, correlation_damping, table_eval
+
+    spec = load_vehicle(ROOT / "vehicles" / f"{name}.yaml")
+    pctx = plant_context(spec)
+    m, a = ca.SX.sym("m"), ca.SX.sym("a")
+    rng = np.random.default_rng(3)
+    for k, tank in enumerate(spec.tanks):
+        ti = pctx["tank_table"][k]["table"]
+        if ti < 0:
+            continue
+        tb = Table(pctx["tables"][ti]["ti"], [float(v) for v in pctx["tables"][ti]["td"]])
+        v, d1, d2 = table_eval(tb, m, CASADI)
+        f = ca.Function("f", [m], [ca.vertcat(*v, *d1, *d2)])
+        g = ca.Function("g", [a, m], [correlation_damping(tb, a, m, CASADI)])
+        table = gp.parameter_table(tank)
+        cap = gp.capacity(tank)
+        edges = [x for piece in tb.pieces for x in piece[0]]
+        masses = [0.0, 1e-9 * cap, 1e-6 * cap, cap, *edges, *rng.uniform(0, cap, 40)]
+        for mm in masses:
+            num = table_eval(tb, float(mm))
+            ref = table.evaluate(float(mm))
+            for got, want in zip(num, ref, strict=True):
+                assert np.array_equal(np.asarray(got), np.asarray(want)), (tank.name, mm)
+            flat = np.concatenate([np.asarray(q) for q in num])
+            sym = np.array(f(mm)).ravel()
+            assert np.allclose(sym, flat, rtol=1e-12, atol=1e-12 * np.abs(flat).max()), mm
+            for acc in (0.05, 3.0, 30.0):
+                want = correlation_damping(tb, acc, float(mm))
+                assert abs(float(g(acc, mm)) - want) <= 1e-12 * abs(want), (tank.name, mm, acc)
