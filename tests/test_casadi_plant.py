@@ -307,7 +307,7 @@ def test_tables_symbolic_equal_numeric(name: str):
     import casadi as ca
 
     from slosh.generator.plant import plant_context
-    from slosh.generator.plant_laws import CASADI, FLOAT
+    from slosh.generator.plant_laws import CASADI
     from slosh.generator.table_eval import Table, correlation_damping, table_eval
 
     spec = load_vehicle(ROOT / "vehicles" / f"{name}.yaml")
