@@ -189,8 +189,6 @@ def build(
             },
             "casadi_nodes": {k: int(f.n_nodes()) for k, f in funcs.items()},
             "casadi_instructions": {k: int(f.n_instructions()) for k, f in funcs.items()},
-            "plant_casadi_instructions": {k: int(f.n_instructions())
-                                          for k, f in plant_fns.items()},
             "code_bytes": {fname: len(text.encode()) for fname, text in c_files.items()},
             "c_function_bytes": {**c_function_sizes(c_files[f"{spec.name}_model.c"]),
                                  **c_function_sizes(c_files[f"{spec.name}_plant.c"])},

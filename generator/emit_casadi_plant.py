@@ -190,7 +190,9 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         if idx >= 0:
             p_model[idx] = p[j]
     tables = [Table(tb["ti"], [float(v) for v in tb["td"]]) for tb in pctx["tables"]]
-    table_fns = [_table_functions(tb) for tb in tables]  # built once, inlined per tank
+    table_fns = [_table_functions(tb) for tb in tables]  # built once, called per tank
+    tab_syms: list = []
+    tab_of: list[tuple[int, int]] = []  # (tank, table) per table symbol
     slots = pctx["slots"]
     values = [None] * len(slots)
     d1s = [None] * len(slots)
@@ -198,10 +200,11 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
     for k, tt in enumerate(pctx["tank_table"]):
         if tt["table"] < 0:
             continue
-        mc = ca.fmax(m[k], 0.0)
         nv = 3 + 3 * tables[tt["table"]].n
-        out = table_fns[tt["table"]][0](mc)
-        v, d1, d2 = ([out[i][j] for j in range(nv)] for i in range(3))
+        sym = ca.SX.sym(f"table_{k}", 3 * nv)  # the table function's values at m_k
+        tab_syms.append(sym)
+        tab_of.append((k, tt["table"]))
+        v, d1, d2 = ([sym[i * nv + j] for j in range(nv)] for i in range(3))
         for j in range(len(v)):
             values[tt["slot0"] + j], d1s[tt["slot0"] + j], d2s[tt["slot0"] + j] = v[j], d1[j], d2[j]
     for i, s in enumerate(slots):
@@ -280,13 +283,19 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         # and the parameters without the CoM override (as the C's evaluation before the
         # suppression it applies to)
         y_live = outputs_chart(xv, ca.vertcat(*u_ext), ca.vertcat(*p_laws), chart)
-        a_lt = [ca.if_else(held, pi[f"a_axial_{lt['name']}"], y_live[lt["accel_y"]])
-                for lt in ltanks]
-        a_lt = [ca.fmax(a, 0.0) for a in a_lt]
-        f_S = [y_live[i] for i in pctx["i_f"]]
-        dw = [y_live[i] for i in pctx["i_dw"]]
+        a_expr = [ca.if_else(held, pi[f"a_axial_{lt['name']}"], y_live[lt["accel_y"]])
+                  for lt in ltanks]
+        live_expr = ca.vertcat(*[ca.fmax(a, 0.0) for a in a_expr],
+                               *[y_live[i] for i in pctx["i_f"]],
+                               *[y_live[i] for i in pctx["i_dw"]])
+        live_sym = ca.SX.sym("live", live_expr.numel())  # stage 1's values
+        nl = len(ltanks)
+        a_lt = [live_sym[i] for i in range(nl)]
+        f_S = [live_sym[nl + i] for i in range(3)]
+        dw = [live_sym[nl + 3 + i] for i in range(3)]
     c_theta, hold, gammas = [], [], []
     corr_of: dict[int, object] = {}
+    corr_args: list[tuple[int, int, int]] = []  # (tank, table, law tank) per correlation
     for md in modes:
         tag, k = md["tag"], md["tank"]
         sup = suppressed[md["ltank"]]
@@ -295,7 +304,8 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         ratio = pi[f"ratio_{tag}"]
         tt = pctx["tank_table"][k]["table"]
         if tt >= 0 and k not in corr_of:  # one ratio per tank (every mode uses it)
-            corr_of[k] = table_fns[tt][1](a, m[k])
+            corr_of[k] = ca.SX.sym(f"gamma_{k}")
+            corr_args.append((k, tt, md["ltank"]))
         corr = corr_of.get(k, 0.0)
         gamma = ca.if_else(ratio >= 0.0, ratio, corr)
         gammas.append(gamma)
@@ -311,7 +321,6 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
     uv = ca.vertcat(*torques(c_theta, hold))
     xdot = xdot_chart(xv, uv, pv_model, chart)
     dz = ca.vertcat(xdot, *mdot)
-    fn = ca.Function(f"{spec.name}_plant_xdot", [z, u, p], [dz], ["z", "u", "p"], ["zdot"])
     # outputs: the model's (with the laws' torques) and the laws' quantities
     y_names = list(lay.outputs) + [f"F_thrust_S_{c}" for c in "xyz"]
     y_names += [f"T_thrust_S_{c}" for c in "xyz"] + ["thrust_total"]
@@ -328,14 +337,40 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
     y += mdot + suppressed + (a_lt if modes else []) + gammas
     y += [c_theta[j] + coeffs[j][1] for j in range(nm)]
     y += [v for pair in hold for v in pair]
-    fy = ca.Function(f"{spec.name}_plant_outputs", [z, u, p], [ca.vertcat(*y)],
-                     ["z", "u", "p"], ["y"])
+    # The composition, in MX so that every SX stage is stored once: the tank tables (one
+    # function per distinct table, called per tank), stage 1 (the laws' live accelerations),
+    # the correlations (per table), stage 2 (laws, model: dz/dt and the outputs).
+    tabs = ca.vertcat(*tab_syms) if tab_syms else ca.SX(0, 1)
+    live_in = live_sym if modes else ca.SX(0, 1)
+    gam = ca.vertcat(*[corr_of[k] for k, _, _ in corr_args]) if corr_args else ca.SX(0, 1)
+    name = spec.name
+    stage1 = ca.Function(f"{name}_plant_live", [z, u, p, tabs],
+                         [live_expr if modes else ca.SX(0, 1)])
+    stage2 = ca.Function(f"{name}_plant_rates", [z, u, p, tabs, live_in, gam], [dz])
+    stage2y = ca.Function(f"{name}_plant_laws", [z, u, p, tabs, live_in, gam],
+                          [ca.vertcat(*y)])
+    zm, um, pm = ca.MX.sym("z", z.numel()), ca.MX.sym("u", u.numel()), ca.MX.sym("p", p.numel())
+    tab_mx = [table_fns[t][0](ca.fmax(zm[nx + k], 0.0)) for k, t in tab_of]
+    tabs_mx = ca.vertcat(*[ca.vertcat(*o) for o in tab_mx]) if tab_mx else ca.MX(0, 1)
+    live_mx = stage1(zm, um, pm, tabs_mx)
+    gam_mx = ca.vertcat(*[table_fns[t][1](live_mx[lt], zm[nx + k]) for k, t, lt in corr_args]) \
+        if corr_args else ca.MX(0, 1)
+    fn = ca.Function(f"{name}_plant_xdot", [zm, um, pm],
+                     [stage2(zm, um, pm, tabs_mx, live_mx, gam_mx)], ["z", "u", "p"], ["zdot"])
+    fy = ca.Function(f"{name}_plant_outputs", [zm, um, pm],
+                     [stage2y(zm, um, pm, tabs_mx, live_mx, gam_mx)], ["z", "u", "p"], ["y"])
     if debug is not None:  # the intermediate expressions, for tests
         debug.update(locals())
     z0 = list(initial_state(spec)) + [float(v) for v in pctx["initial_masses"]]
     entry = {"file": f"{spec.name}{FILE_SUFFIX}", "outputs_file": f"{spec.name}{OUTPUTS_SUFFIX}",
              "states": list(z_names), "inputs": list(u_names), "params": p_names,
-             "outputs": y_names, "p_nominal": p_values, "z0": z0, "empty_kg": EMPTY}
+             "outputs": y_names, "p_nominal": p_values, "z0": z0, "empty_kg": EMPTY,
+             # instructions of the SX stages one evaluation runs (tables: per call)
+             "instructions": {"tables": [f.n_instructions() for f, _ in table_fns],
+                              "correlations": [g.n_instructions() for _, g in table_fns],
+                              "live": stage1.n_instructions(),
+                              "xdot": stage2.n_instructions(),
+                              "outputs": stage2y.n_instructions()}}
     return {"xdot": fn, "outputs": fy}, entry
 
 
