@@ -179,6 +179,8 @@ def com_shift(m0, h0, modes: Sequence[tuple], height) -> tuple:
     m_liq = m0
     for mi, _, _ in modes:
         m_liq = m_liq + mi
+    if isinstance(m_liq, float) and not m_liq > 0.0:  # numbers: no liquid, no shift
+        return m_liq, 0.0
     moment = m0 * h0
     for mi, li, hi in modes:
         moment = moment + mi * (hi - li)

@@ -10,11 +10,11 @@ and the time is reported. Nothing here ever makes a mass negative.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from slosh.generator import plant_laws as laws
 from slosh.generator.plant import EMPTY, G0
 from slosh.generator.spec import PropulsorSpec
 
@@ -22,12 +22,9 @@ __all__ = ["EMPTY", "G0", "Commands", "Propulsion", "rotate_direction"]
 
 
 def rotate_direction(d0: np.ndarray, tvc: tuple[float, float]) -> np.ndarray:
-    """Nominal thrust direction turned by the TVC angles: first about F_S y, then F_S z."""
-    ay, az = tvc
-    cy, sy, cz, sz = math.cos(ay), math.sin(ay), math.cos(az), math.sin(az)
-    # Rz(az) Ry(ay) d0 written out (as the generated plant: the same numbers to the bit)
-    e0, e1, e2 = cy * d0[0] + sy * d0[2], d0[1], -sy * d0[0] + cy * d0[2]
-    return np.array([cz * e0 - sz * e1, sz * e0 + cz * e1, e2])
+    """Nominal thrust direction turned by the TVC angles: first about F_S y, then F_S z
+    (generator/plant_laws.py, the law the generated plant and its CasADi function run)."""
+    return np.array(laws.rotate_direction(d0, tvc[0], tvc[1]))
 
 
 @dataclass
@@ -70,14 +67,13 @@ class Propulsion:
 
     def levels(self, cmd: Commands, spec: PropulsorSpec) -> np.ndarray:
         """Throttle level of every unit of `spec` (0 when off or flamed out)."""
-        if spec.name in self.flameout:
-            return np.zeros(len(spec.units))
+        out = spec.name in self.flameout
         lo, hi = spec.throttle_range
         if spec.kind == "engine":
-            t = float(cmd.throttle.get(spec.name, 0.0))
-            return np.array([0.0 if t <= 0.0 else min(max(t, lo), hi)])
-        raw = cmd.thrusters.get(spec.name, [0.0] * len(spec.units))
-        return np.array([0.0 if v <= 0.0 else min(max(float(v), lo), hi) for v in raw])
+            raw = [cmd.throttle.get(spec.name, 0.0)]
+        else:
+            raw = cmd.thrusters.get(spec.name, [0.0] * len(spec.units))
+        return np.array([laws.unit_level(float(v), lo, hi, out) for v in raw])
 
     def force_torque(self, cmd: Commands) -> tuple[np.ndarray, np.ndarray]:
         """Total force on the structure and torque about the F_S origin, F_S components."""
@@ -91,7 +87,7 @@ class Propulsion:
                 if spec.kind == "engine" and spec.gimbal_max > 0.0:
                     ay, az = cmd.tvc.get(spec.name, (0.0, 0.0))
                     lim = spec.gimbal_max
-                    d = rotate_direction(d, (min(max(ay, -lim), lim), min(max(az, -lim), lim)))
+                    d = rotate_direction(d, (laws.clip_gimbal(ay, lim), laws.clip_gimbal(az, lim)))
                 f = level * spec.thrust * d
                 F += f
                 T += np.cross(np.asarray(unit.position), f)
@@ -101,16 +97,12 @@ class Propulsion:
         """d(liquid mass)/dt of every tank [kg/s] (<= 0) for the current commands and loads."""
         mdot = np.zeros(len(masses))
         for spec in self.specs:
-            total = float(np.sum(self.levels(cmd, spec))) * spec.thrust / (spec.isp * G0)
+            total = laws.total_flow(float(np.sum(self.levels(cmd, spec))), spec.thrust,
+                                    spec.isp)
             if total <= 0.0:
                 continue
             for prop, branches in spec.feeds:
-                if prop == "propellant":
-                    share = total
-                elif prop == "oxidizer":
-                    share = total * spec.mixture_ratio / (1.0 + spec.mixture_ratio)
-                else:
-                    share = total / (1.0 + spec.mixture_ratio)
+                share = laws.feed_share(prop, total, spec.mixture_ratio or 0.0)
                 active = [self._draining_tank(b, masses) for b in branches]
                 active = [i for i in active if i is not None]
                 for i in active:
@@ -120,7 +112,7 @@ class Propulsion:
     def _draining_tank(self, branch: tuple[str, ...], masses: np.ndarray) -> int | None:
         for name in branch:
             i = self.tank_index[name]
-            if masses[i] > EMPTY:
+            if laws.holds_liquid(masses[i]):
                 return i
         return None
 

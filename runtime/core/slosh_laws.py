@@ -39,14 +39,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from slosh.generator import plant_laws as laws
 from slosh.generator.layout import CHART_ENTER_DEG, CHART_LEAVE_DEG
 from slosh.generator.plant import (
     DAMPING_LAWS,
     DEFAULT_ANGLE_BOUND_DEG,
     DEFAULT_DAMPING_LAW,
-    SUPPRESS_OMEGA_H,
+    SUPPRESS_OMEGA_H,  # noqa: F401  (the suppression's constant, with its law here)
 )
-from slosh.runtime.core.frames import cross3
 
 SETTLE_STEPS = 30  # documented: suppressed angles below 0.01 deg within this many steps
 CHART_ENTER_SIN = math.sin(math.radians(CHART_ENTER_DEG))  # as the generated header's macros
@@ -125,8 +125,9 @@ def mode_indices(model) -> list[ModeIndex]:
 
 
 def hinge_damping_coefficient(gamma: float, m: float, length: float, a: float) -> float:
-    """C_theta = 2 gamma m l^2 sqrt(a/l) [N m s/rad]; zero without a settling acceleration."""
-    return 2.0 * gamma * m * length**2 * math.sqrt(a / length) if a > 0.0 else 0.0
+    """C_theta = 2 gamma m l^2 sqrt(a/l) [N m s/rad]; zero without a settling acceleration
+    (generator/plant_laws.py: the law the generated plant and its CasADi function run)."""
+    return laws.damping_coefficient(gamma, m, length, a)
 
 
 @dataclass
@@ -204,15 +205,13 @@ class SloshLaws:
         x = self._suppression(t, x, a_x, empty)
         x = self.switch_charts(t, x)
         self.monitor.record_step(t, self.step, x, self.modes, self.suppressed, a_x, self.a_low)
-        omega_s = SUPPRESS_OMEGA_H / self.step
         self.tau_hold[:] = 0.0
         for j, m in enumerate(self.modes):
             mass, length = p[m.i_m], p[m.i_l]
-            J = mass * length * length
             if self.suppressed.get(m.tank, False):
                 self.c_theta[j] = 0.0
-                self.k_sup[j] = J * omega_s**2
-                self.c_sup[j] = 2.0 * J * omega_s
+                self.k_sup[j], self.c_sup[j] = laws.suppression_coefficients(mass, length,
+                                                                             self.step)
                 self.tau_hold[2 * j: 2 * j + 2] = self._hold(m, mass, length, p[m.i_h], x, y)
             else:
                 self.k_sup[j] = 0.0
@@ -251,13 +250,13 @@ class SloshLaws:
         if frame is None or self.i_specific_force is None or self.i_angular_accel is None:
             return 0.0, 0.0
         r_T, C_ST = frame
-        r = r_T + (hinge - length) * C_ST[:, 0]
-        w = x[10:13]
-        f = (y[list(self.i_specific_force)] + cross3(y[list(self.i_angular_accel)], r)
-             + cross3(w, cross3(w, r)))
-        if self.chart[self.modes.index(m)]:
-            return -mass * length * float(f @ C_ST[:, 1]), -mass * length * float(f @ C_ST[:, 2])
-        return mass * length * float(f @ C_ST[:, 2]), -mass * length * float(f @ C_ST[:, 1])
+        tau = laws.hold_torques(float(mass), float(length), float(hinge),
+                                [float(v) for v in r_T], [float(v) for v in C_ST.ravel()],
+                                [float(v) for v in x[10:13]],
+                                [float(y[i]) for i in self.i_specific_force],
+                                [float(y[i]) for i in self.i_angular_accel],
+                                bool(self.chart[self.modes.index(m)]))
+        return float(tau[0]), float(tau[1])
 
     def torques(self, x: np.ndarray, u: np.ndarray) -> None:
         """Write the hinge torques for state x into u (every stage)."""
@@ -281,11 +280,10 @@ class SloshLaws:
                 continue
             ms = [m for m in self.modes if m.tank == tank]
             i_m0, i_h0 = self._tank_param_index[tank]
-            m_liq = p[i_m0] + sum(p[m.i_m] for m in ms)
+            m_liq, shift = laws.com_shift(p[i_m0], p[i_h0],
+                                          [(p[m.i_m], p[m.i_l], p[m.i_h]) for m in ms], height)
             if m_liq <= 0:
                 continue
-            h_liq = (p[i_m0] * p[i_h0] + sum(p[m.i_m] * (p[m.i_h] - p[m.i_l]) for m in ms)) / m_liq
-            shift = height - h_liq
             p[i_h0] += shift
             for m in ms:
                 p[m.i_h] += shift
