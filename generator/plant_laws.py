@@ -3,9 +3,10 @@
 The generated C plant (templates/c/plant.c.j2) runs these laws in C; the runtime's Python
 engine (runtime/core/propulsion.py, slosh_laws.py, propellant.py) and the plant's CasADi
 function (generator/emit_casadi_plant.py) call the functions here, so there is one Python copy.
-Every function takes an `Ops` (FLOAT: Python floats, `a if c else b`; CASADI: SX/MX,
-`casadi.if_else`) and keeps the C's arithmetic order, so that the float results equal the C's
-to rounding. Conditions are written as comparisons that both backends evaluate.
+Every function takes an `Ops` (FLOAT: Python floats, `a if c else b`; NUMPY: arrays of
+modes, where the law has no branch on them; CASADI: SX/MX, `casadi.if_else`) and keeps the
+C's arithmetic order, so that the float results equal the C's to rounding. Conditions are
+written as comparisons that both backends evaluate.
 
 Laws (docs/plant.md, docs/physics.md §4.3):
   unit level      0 when off (<= 0) or flamed out, else clipped to the throttle range
@@ -27,9 +28,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from slosh.generator.plant import EMPTY, G0, SUPPRESS_OMEGA_H
 
-__all__ = ["CASADI", "FLOAT", "Ops", "com_shift", "cross", "damping_coefficient",
+__all__ = ["CASADI", "FLOAT", "NUMPY", "Ops", "com_shift", "cross", "damping_coefficient",
            "feed_share", "hinge_torques", "hold_torques", "rate_terms", "rotate_direction",
            "suppression_coefficients", "unit_level"]
 
@@ -52,6 +55,7 @@ def _py_if(c, a, b):
 
 
 FLOAT = Ops(math.sin, math.cos, math.sqrt, min, max, _py_if, False)
+NUMPY = Ops(np.sin, np.cos, np.sqrt, np.minimum, np.maximum, np.where, False)  # arrays
 
 
 def _casadi_ops() -> Ops:

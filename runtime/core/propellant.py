@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from slosh.generator import plant_laws as laws
 from slosh.generator import propellant as gp
 from slosh.generator.plant import MODE_MASS_FLOOR, TAYLOR_REFRESH
 from slosh.generator.spec import VehicleSpec
@@ -111,8 +112,7 @@ class MCI:
         p[self._izz_dst] = v[self._izz_src]  # axisymmetric: pitch = yaw inertia, roll zero
         md = np.asarray(mdot, dtype=float)[self._slot_tank]
         src = self._rate_src
-        p[self._rate1_dst] = d1[src] * md[src]
-        p[self._rate2_dst] = d2[src] * md[src] ** 2
+        p[self._rate1_dst], p[self._rate2_dst] = laws.rate_terms(d1[src], d2[src], md[src])
         return p
 
     def params(self, masses: np.ndarray, mdot: np.ndarray) -> np.ndarray:

@@ -263,10 +263,13 @@ class SloshLaws:
         if not self.modes:
             return
         i_th, i_rate, i_tau = self._angle_idx
-        c = np.repeat(self.c_theta + self.c_sup, 2)
-        if self.damping_law == "rod":  # -C x_B x dx_B/dt: cos^2(theta_z) on theta_y's rate
-            c[0::2] *= np.cos(x[i_th[1::2]]) ** 2
-        u[i_tau] = -c * x[i_rate] - np.repeat(self.k_sup, 2) * x[i_th] + self.tau_hold
+        # "rod": -C x_B x dx_B/dt, i.e. cos^2(theta_z) on theta_y's rate (plant_laws)
+        ty, tz = x[i_th[0::2]], x[i_th[1::2]]
+        tau_y, tau_z = laws.hinge_torques(self.c_theta + self.c_sup, self.k_sup, ty, tz,
+                                          x[i_rate[0::2]], x[i_rate[1::2]],
+                                          self.tau_hold[0::2], self.tau_hold[1::2], 0.0, 0.0,
+                                          self.damping_law == "rod", laws.NUMPY)
+        u[i_tau[0::2]], u[i_tau[1::2]] = tau_y, tau_z
 
     def adjust_params(self, p: np.ndarray, tank_liquid: dict[str, float] | None = None
                       ) -> np.ndarray:
