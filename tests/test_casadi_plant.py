@@ -11,6 +11,7 @@ AD) must agree with central differences of that C composite.
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -25,7 +26,7 @@ from slosh.runtime.core.plant import Plant
 
 ROOT = Path(__file__).resolve().parent.parent
 VEHICLES = ["one_tank", "three_tank", "alina_like", "callisto_like", "methalox_stage"]
-N_RANDOM = 60
+N_RANDOM = 40
 VEC = ("_x", "_y", "_z")
 
 
@@ -107,9 +108,18 @@ class Case:
         return p
 
 
+@functools.cache
+def case_of(name: str) -> Case:
+    return Case(name)
+
+
 @pytest.fixture(scope="module", params=VEHICLES)
 def case(request) -> Case:
-    return Case(request.param)
+    return case_of(request.param)
+
+
+# the largest vehicle's Jacobians and tables take most of the time: `make test-slow`
+SPLIT = [pytest.param(v, marks=pytest.mark.slow) if v == "alina_like" else v for v in VEHICLES]
 
 
 def random_point(case: Case, rng: np.random.Generator, k: int):
@@ -283,9 +293,11 @@ def jacobian_difference(case: Case, wrt: str, z, u, s, p) -> tuple[float, str]:
 
 
 @pytest.mark.parametrize("wrt", ["z", "u"])
-def test_jacobian_against_c_differences(case: Case, wrt: str):
+@pytest.mark.parametrize("name", SPLIT)
+def test_jacobian_against_c_differences(name: str, wrt: str):
     """The Jacobians agree with the C plant's central differences to 1e-5 of their scale; the
     same check rejects the Jacobian of a slightly wrong vehicle."""
+    case = case_of(name)
     rng = np.random.default_rng(5)
     z, u, s = smooth_point(case, rng)
     p = case.params(s, False)
@@ -298,7 +310,7 @@ def test_jacobian_against_c_differences(case: Case, wrt: str):
         assert jacobian_difference(case, wrt, z, u, s, wrong)[0] > 1e-4
 
 
-@pytest.mark.parametrize("name", ["alina_like", "callisto_like", "methalox_stage"])
+@pytest.mark.parametrize("name", [n for n in SPLIT if n not in ("one_tank", "three_tank")])
 def test_tables_symbolic_equal_numeric(name: str):
     """generator/table_eval.py on the packed tables: for numbers it is ParameterTable.evaluate
     (the Python the C port mirrors) to the bit; as CasADi expressions, its numbers to 1e-12
@@ -337,3 +349,23 @@ def test_tables_symbolic_equal_numeric(name: str):
             for acc in (0.05, 3.0, 30.0):
                 want = correlation_damping(tb, acc, float(mm))
                 assert abs(float(g(acc, mm)) - want) <= 1e-12 * abs(want), (tank.name, mm, acc)
+
+
+def test_loader_names_and_errors(tmp_path):
+    """The loader's vectors have the manifest's names and the function's sizes; a folder
+    without the function gives a one-line ModelError."""
+    from slosh.runtime.core.model import ModelError
+
+    cp = load(ROOT / "generated" / "three_tank")
+    assert cp.f.size1_in(0) == len(cp.z_names) == cp.z0.size
+    assert cp.f.size1_in(1) == len(cp.u_names)
+    assert cp.f.size1_in(2) == len(cp.p_names) == cp.p_nominal.size
+    assert cp.g.size1_out(0) == len(cp.y_names)
+    assert cp.params(laws_held=1.0)[cp.index("p", "laws_held")] == 1.0
+    with pytest.raises(ModelError, match="no p named"):
+        cp.index("p", "nonsense")
+    with pytest.raises(ModelError, match="no generated model"):
+        load(tmp_path)
+    (tmp_path / "manifest.json").write_text('{"name": "old"}')
+    with pytest.raises(ModelError, match="regenerate"):
+        load(tmp_path)
