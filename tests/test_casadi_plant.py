@@ -310,7 +310,9 @@ def test_jacobian_against_c_differences(name: str, wrt: str):
         assert jacobian_difference(case, wrt, z, u, s, wrong)[0] > 1e-4
 
 
-@pytest.mark.parametrize("name", [n for n in SPLIT if n not in ("one_tank", "three_tank")])
+@pytest.mark.parametrize("name", [pytest.param("alina_like", marks=pytest.mark.slow),
+                                  pytest.param("callisto_like", marks=pytest.mark.slow),
+                                  "methalox_stage"])
 def test_tables_symbolic_equal_numeric(name: str):
     """generator/table_eval.py on the packed tables: for numbers it is ParameterTable.evaluate
     (the Python the C port mirrors) to the bit; as CasADi expressions, its numbers to 1e-12
