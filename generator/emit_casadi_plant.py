@@ -106,8 +106,8 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
                          ) -> tuple[dict[str, ca.Function], dict]:
     """The plant's derivatives ("xdot": (z, u, p) -> zdot) and outputs ("outputs": (z, u, p)
     -> y: the model's outputs, thrust, flows, suppression, the laws' a_x, damping ratios,
-    damping coefficients C_theta (+ the suppression's) and hold torques) as SX functions, and
-    their manifest entry (names, defaults)."""
+    damping coefficients C_theta (+ the suppression's) and hold torques), each an MX
+    composition of SX stages, and their manifest entry (names, defaults)."""
     lay = build_layout(spec)
     nx, nm, nt = pctx["nx"], pctx["nm"], pctx["nt"]
     z_names, u_names = pctx["z_names"], pctx["u_names"]
@@ -139,8 +139,6 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         any_b = [sum(w for _, w in br) for br in brs]
         feeds.append((f, brs, any_b))
     levels: list[list] = []
-    n_eng = 0
-    n_lev = 0
     for pr, ps in enumerate(props):
         dry = 0
         for f, _, any_b in feeds:
@@ -150,10 +148,8 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         lo, hi = _f(ps["lo"]), _f(ps["hi"])
         if ps["kind"] == 0:
             cmd = [ui[f"throttle_{ps['name']}"]]
-            n_eng += 1
         else:
             cmd = [ui[f"level_{ps['name']}_{i + 1}"] for i in range(ps["n_unit"])]
-            n_lev += ps["n_unit"]
         levels.append([L.unit_level(c, lo, hi, out, OPS) for c in cmd])
     F, T = [0.0] * 3, [0.0] * 3
     for pr, ps in enumerate(props):
@@ -182,7 +178,6 @@ def build_plant_function(spec: VehicleSpec, pctx: dict, xdot_chart: ca.Function,
         for br in brs:
             for k, w in br:
                 mdot[k] = mdot[k] - ca.if_else(w, share / active, 0.0)
-        del total
 
     # parameters of the model at the masses (clipped at zero), rates with the flows
     p_model = [0.0] * len(lay.params)
