@@ -140,6 +140,9 @@ def build_parser(prog: str = "python -m runtime",
     from slosh.runtime.apps.study import add_study_parser
 
     add_study_parser(sub)
+    from slosh.runtime.apps.optimize import add_optimize_parser
+
+    add_optimize_parser(sub)
     add_frequency_parser(sub)
     add_replay_parser(sub)
     b = sub.add_parser("bench", help="benchmarks with same-run baselines (make bench)")

@@ -42,7 +42,7 @@ from slosh.runtime.core.propellant import MCI
 
 __all__ = ["CasadiPlant", "build"]
 
-FIT_DEGREE = 8  # Chebyshev degree of the table fits
+FIT_DEGREE = 7  # Chebyshev degree of the table fits
 FIT_SAMPLES = 80
 
 
@@ -179,21 +179,20 @@ def build(model, spec: VehicleSpec, plant_u_names: tuple[str, ...], loads: dict[
             err = float(np.max(np.abs(_cheb_eval(c, fine, lo, hi) - vfine[:, j]))) / scale
             key = col if j >= 3 else f"{col}_{tank.name}"
             fit_error[key] = err
-            val = _cheb_eval(c, mk, lo, hi)
-            pv[pidx[key]] = val
+            pv[pidx[key]] = _cheb_eval(c, mk, lo, hi)
             if j == 2:
-                pv[pidx[f"I0_zz_{tank.name}"]] = val
+                pv[pidx[f"I0_zz_{tank.name}"]] = pv[pidx[key]]
             rate = None
             if j == 1:
                 rate = (f"dh0_{tank.name}", f"ddh0_{tank.name}")
             elif j >= 3 and j % 3 in (1, 2):
                 base = key.split("_", 1)[1]
                 rate = (f"d{col[0]}_{base}", f"dd{col[0]}_{base}")
-            if rate is not None:
-                d1 = ca.jacobian(val, mk)
-                d2 = ca.jacobian(d1, mk)
-                pv[pidx[rate[0]]] = d1 * md
-                pv[pidx[rate[1]]] = d2 * md ** 2
+            if rate is not None:  # d/dm by the derivative series (d s/d m = 2 / (hi - lo))
+                c1 = np.polynomial.chebyshev.chebder(c) * (2.0 / (hi - lo))
+                c2 = np.polynomial.chebyshev.chebder(c1) * (2.0 / (hi - lo))
+                pv[pidx[rate[0]]] = _cheb_eval(c1, mk, lo, hi) * md
+                pv[pidx[rate[1]]] = _cheb_eval(c2, mk, lo, hi) * md ** 2
     p_eff = ca.vertcat(*pv)
 
     # --- hinge damping (rod law) ------------------------------------------------------------
