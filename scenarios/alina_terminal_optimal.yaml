@@ -27,10 +27,12 @@ constraints:
   throttle_rate: 0.5            # per s
   rate_deg_s: 10.0
 grid:
-  intervals: 200                # Gauss-Legendre collocation, degree 3 (order 6)
+  intervals: 80                 # Gauss-Legendre collocation of degree 5 (order 10)
+  degree: 5
+  coarse_intervals: 40          # first solved on 40 intervals of degree 3, then refined
   duration: [40.0, 300.0]       # s, bounds of the free final time
 solver:
   tol: 1.0e-6
-  max_iter: 600
+  max_iter: 400
   hessian: exact
 warm_start: scenario            # start from the scenario's recorded closed-loop flight

@@ -326,8 +326,7 @@ def _solve_grid(setup: Setup, guess, verbose: bool, N: int, d: int) -> Solution:
     # path constraints
     idx = {nm: i for i, nm in enumerate(setup.names)}
     site = np.asarray(pr.site_N, dtype=float)
-    up = site / np.linalg.norm(site) if pr.gravity_mu is not None else -np.asarray(
-        pr.gravity_N) / max(np.linalg.norm(pr.gravity_N), 1e-12)
+    up = _up(pr)
     r_rel = Z[0:3, :]
     alt = ca.mtimes(ca.DM(up).T, r_rel)
     add(alt[:, :-1], 0.0, ca.inf)
@@ -386,7 +385,10 @@ def _solve_grid(setup: Setup, guess, verbose: bool, N: int, d: int) -> Solution:
     opts = {"ipopt.tol": pr.tol, "ipopt.max_iter": pr.max_iter,
             "ipopt.print_level": 5 if verbose else 0, "print_time": False,
             "ipopt.hessian_approximation": pr.hessian, "expand": N * d <= EXPAND_POINTS,
-            "ipopt.linear_solver": "mumps", "ipopt.sb": "yes"}
+            "ipopt.linear_solver": "mumps", "ipopt.sb": "yes",
+            # stop on a plateau: 5 iterations below 100x the tolerance (status "Solved To
+            # Acceptable Level", reported as such)
+            "ipopt.acceptable_tol": 100.0 * pr.tol, "ipopt.acceptable_iter": 5}
     solver = ca.nlpsol("ocp", "ipopt", nlp, opts)
     T_lo, T_hi = pr.duration
     w0 = _initial_guess(setup, guess, N, tau, zr0, d)
@@ -422,6 +424,15 @@ def _solve_grid(setup: Setup, guess, verbose: bool, N: int, d: int) -> Solution:
                     bool(st["success"]), str(st["return_status"]), int(st["iter_count"]), kkt,
                     wall + setup_s, float(res["f"]), psi, list(setup.names),
                     grid={"intervals": N, "degree": d, "setup_seconds": setup_s})
+
+
+def _up(pr: OcpProblem) -> np.ndarray:
+    """The site's vertical: radial for central gravity, against uniform gravity."""
+    if pr.gravity_mu is not None:
+        site = np.asarray(pr.site_N, dtype=float)
+        return site / np.linalg.norm(site)
+    g = np.asarray(pr.gravity_N, dtype=float)
+    return -g / max(float(np.linalg.norm(g)), 1e-300)
 
 
 def _max_psi_deg(setup: Setup, Z: np.ndarray) -> float:
@@ -565,7 +576,7 @@ def replay_figures(setup: Setup, sol: Solution, sim, res) -> dict:
     q = X[-1, 3:7] / np.linalg.norm(X[-1, 3:7])
     C = np.array(ca.DM(_c_ns(ca.DM(q))))
     v_N = C @ X[-1, 7:10]
-    up = site / np.linalg.norm(site) if pr.gravity_mu is not None else np.array([1.0, 0, 0])
+    up = _up(pr)
     monitor = sim.laws.monitor
     tags = [md.tag for md in sim.modes]
     psi_all = {tag: math.degrees(float(v)) for tag, v in zip(tags, monitor.max_psi,
@@ -694,7 +705,7 @@ def figure(path: Path, setup: Setup, sol: Solution, rep_res, rigid=None) -> Path
 
     fig, ax = plt.subplots(2, 2, figsize=(11, 7.5))
     site = np.asarray(setup.problem.site_N)
-    up = site / np.linalg.norm(site)
+    up = _up(setup.problem)
     alt = sol.z[:, 0:3] @ up
     down = np.linalg.norm(sol.z[:, 0:3] - np.outer(alt, up), axis=1)
     ax[0, 0].plot(down, alt, label="optimizer")
