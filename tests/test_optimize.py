@@ -166,3 +166,67 @@ def test_shipped_trajectory_within_integration_error(shipped):
     err = shipped["summary"]["integration_error"]
     assert err["position_m"] < 1.0
     assert err["pendulum_deg"] < 0.2
+
+
+def test_casadi_plant_adapter_matches_c_plant_derivatives():
+    """The optimizer's CasADi vehicle (runtime/apps/ocp_plant.py) against the generated C
+    plant's `derivatives` at the start of alina_terminal, perturbed (pendulum angles and rates,
+    body rates, commands): every state of the tanks that hold liquid and of the hub, and the
+    liquid masses, to 1e-6 of each entry's scale (the tank-table fits: <= 1e-5 of scale),
+    without hinge damping."""
+    from slosh.runtime.core.plantloop import PlantLoop
+    from slosh.runtime.core.scenario import initial_state, load_scenario
+    from slosh.runtime.core.simulate import Simulation
+
+    problem = load_problem(ROOT / "scenarios/alina_terminal_optimal.yaml")
+    setup = optimize.prepare(problem)
+    ad = setup.plant
+    assert max(ad.fit_error.values()) < 1e-5
+    sc = load_scenario(ROOT / "scenarios/alina_terminal.yaml")
+    sc.gnc = None
+    sim = Simulation(sc)
+    loop = PlantLoop(sim)
+    pl = loop.plant
+    m = sim.model
+    z = np.concatenate([initial_state(m, sc, sim.spec), sim.mci.initial_masses()])
+    rng = np.random.default_rng(1)
+    moving = [i for i, n in enumerate(ad.z_names)
+              if i < 13 or i >= m.nx or any(f"_{t}_" in n for t in ("BOT1", "BOT2", "BFT1",
+                                                                        "BFT2"))]
+    for i in moving:
+        n = ad.z_names[i]
+        if n.startswith(("theta", "dtheta")):
+            z[i] += rng.normal(0.0, 0.05)
+        elif n.startswith("omega"):
+            z[i] += rng.normal(0.0, 0.02)
+    u = pl.zeros("u")
+    u[pl.index("u", "throttle_main")] = 0.8
+    u[pl.index("u", "tvc_y_main")] = 0.03
+    u[pl.index("u", "tvc_z_main")] = -0.02
+    r = z[0:3]
+    g = -4.9048695e12 * r / float(r @ r) ** 1.5
+    i_g = pl.index("u", "g_N_x")
+    u[i_g:i_g + 3] = g
+    # undamped on both sides: the plant's damping law reads the full a_axial, the adapter's
+    # the thrust's (documented in ocp_plant.py); the rest must agree to the table fits
+    settings = loop.settings()
+    for md in sim.modes:
+        settings[pl.index("s", f"ratio_{md.tag}")] = 0.0
+    pl.init(sc.t0, z, settings)
+    pl.set_params(sim.mci.p_nominal)
+    pl.set_inputs(u)
+    pl.update()
+    gam = {md.tag: 0.0 for md in sim.modes}
+    from slosh.runtime.apps import ocp_plant
+    from slosh.runtime.core.model import load_model
+
+    loads = {t.name: float(mm) for t, mm in zip(sim.spec.tanks, z[m.nx:], strict=True)}
+    ranges = {n: (0.3 * v, v) for n, v in loads.items() if v > 1.0}
+    ad = ocp_plant.build(load_model("alina_like", backend="casadi"), sim.spec, pl.names["u"],
+                         loads, ranges, gam)
+    dz_c = pl.derivatives(sc.t0, z)
+    dz_a = np.array(ad.f(z, u, ad.p_nominal)).ravel()
+    scale = np.maximum(np.abs(dz_c), 1e-3)
+    err = np.abs(dz_a - dz_c)[moving] / scale[moving]
+    worst = np.argsort(-err)[:3]
+    assert np.max(err) < 1e-6, [(ad.z_names[moving[k]], err[k]) for k in worst]

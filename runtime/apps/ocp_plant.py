@@ -42,7 +42,7 @@ from slosh.runtime.core.propellant import MCI
 
 __all__ = ["CasadiPlant", "build"]
 
-FIT_DEGREE = 7  # Chebyshev degree of the table fits
+FIT_DEGREE = 9  # Chebyshev degree of the table fits
 FIT_SAMPLES = 80
 
 
@@ -62,6 +62,7 @@ class CasadiPlant:
     mode_tank: tuple[str, ...]
     total_mass: ca.Function  # (z, p) -> kg
     fit_error: dict[str, float] = field(default_factory=dict)
+    fit_range: dict[str, tuple[float, float]] = field(default_factory=dict)  # kg per tank
 
     def index(self, kind: str, name: str) -> int:
         names = {"z": self.z_names, "u": self.u_names, "p": self.p_names}[kind]
@@ -236,4 +237,4 @@ def build(model, spec: VehicleSpec, plant_u_names: tuple[str, ...], loads: dict[
     mass_fn = ca.Function("m_total", [z, p], [m_total])
     return CasadiPlant(model.name, f, z_names, tuple(plant_u_names), tuple(model.params),
                        np.asarray(model.nominal_params(), dtype=float), z0, nx, tuple(tags),
-                       tuple(mode_tank), mass_fn, fit_error)
+                       tuple(mode_tank), mass_fn, fit_error, dict(mass_ranges))

@@ -43,6 +43,7 @@ from slosh.runtime.core.results import write_atomic
 
 __all__ = ["Setup", "Solution", "add_optimize_parser", "prepare", "replay", "solve"]
 
+FIT_LOW = 0.25  # fraction of a tank's start load down to which its tables are fitted
 EXPAND_POINTS = 240  # up to this many collocation points the NLP is expanded to SX (faster
 # iterations; its set-up grows faster than linearly, so larger grids stay MX over an SX body)
 REPLAY_STEP = 0.01  # s: 100 Hz
@@ -105,15 +106,13 @@ def prepare(problem: OcpProblem, slosh: bool | None = None) -> Setup:
     if thr[0] <= 0.0:
         thr = (max(thr[0], 1e-3), thr[1])
     tvc_max = math.radians(problem.tvc_deg) if problem.tvc_deg is not None else eng.gimbal_max
-    # the propellant the engine could burn in the longest horizon bounds the tables' range
-    flow = eng.thrust / (eng.isp * 9.80665)
+    # the tables are fitted from the start's load down to FIT_LOW of it; the NLP keeps the
+    # masses inside
     loads, ranges = {}, {}
     for k, t in enumerate(spec.tanks):
         loads[t.name] = float(masses0[k])
         if t.drains and masses0[k] > 10 * EMPTY:
-            burn = flow * problem.duration[1]
-            ranges[t.name] = (max(0.0, float(masses0[k]) - burn) * 0.999 if burn <
-                              masses0[k] else 0.02 * float(masses0[k]), float(masses0[k]))
+            ranges[t.name] = (FIT_LOW * float(masses0[k]), float(masses0[k]))
     gammas = _start_gammas(sim, z_start)
     plant = ocp_plant.build(mc, spec, tuple(sim_plant_inputs(sim)), loads, ranges, gammas)
     liquid = {t.name for k, t in enumerate(spec.tanks) if masses0[k] > 10 * EMPTY}
@@ -367,8 +366,8 @@ def _solve_grid(setup: Setup, guess, verbose: bool, N: int, d: int) -> Solution:
         lbz[i, -1] = -wf / setup.scale[i]
         ubz[i, -1] = wf / setup.scale[i]
     im = [i for i, nm in enumerate(setup.names) if nm.startswith("m_liq_")]
-    for i in im:
-        lbz[i, 1:] = 0.0
+    for i in im:  # within the tables' fit
+        lbz[i, 1:] = setup.plant.fit_range[setup.names[i][len("m_liq_"):]][0] / setup.scale[i]
     lbu = np.tile(np.array([[setup.throttle[0]], [-setup.tvc_max], [-setup.tvc_max]]), N + 1)
     ubu = np.tile(np.array([[setup.throttle[1]], [setup.tvc_max], [setup.tvc_max]]), N + 1)
     lbc = np.tile(lbz[:, 1:], d)
