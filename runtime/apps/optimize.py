@@ -816,6 +816,14 @@ def _lift(sol: Solution, src: Setup, dst: Setup) -> Solution:
     return replace(sol, z=z, zc=zc, names=list(dst.names))
 
 
+def load_solution(path: Path) -> Solution:
+    """The optimizer's trajectory back from its trajectory.npz (for the MPC's reference)."""
+    d = np.load(path)
+    t, z, u = d["t"], d["z"], d["u"]
+    return Solution(t, z, u, float(t[-1]), d["tc"], d["zc"], float("nan"), True, "loaded", 0,
+                    {}, 0.0, float("nan"), float("nan"), [str(n) for n in d["names"]])
+
+
 def cmd_optimize(args) -> int:
     problem = load_problem(args.problem)
     if args.intervals:
@@ -824,6 +832,8 @@ def cmd_optimize(args) -> int:
                                            problem.name)
     if args.sweep:
         return _sweep(problem, args, out)
+    if args.mpc:
+        return _mpc(problem, out)
     pieces = run_problem(problem, verbose=args.verbose, rigid=not args.no_rigid)
     written = write_outputs(out, pieces["setup"], pieces["sol"], pieces["summary"],
                             pieces["replay_res"])
@@ -883,6 +893,29 @@ def _sweep(problem: OcpProblem, args, out: Path) -> int:
     return 0 if all(r["converged"] for r in rows) else 1
 
 
+def _mpc(problem: OcpProblem, out: Path) -> int:
+    from slosh.runtime.apps import mpc
+
+    ref_path = out / "trajectory.npz"
+    if not ref_path.is_file():
+        raise InputError(str(problem.source), "--mpc", str(ref_path),
+                         "the optimizer's trajectory (run `slosh optimize` on it first)")
+    setup = prepare(problem)
+    ref = load_solution(ref_path)
+    if ref.names != setup.names:
+        raise InputError(str(ref_path), "names", str(ref.names[:3]),
+                         f"the problem's reduced state {setup.names[:3]}...")
+    figs = mpc.fly(setup, ref)
+    write_atomic(out / "mpc.json", lambda f: f.write(json.dumps(figs, indent=2) + "\n"),
+                 text=True)
+    print(f"  MPC: touchdown error {figs['touchdown_position_error_m']:.3f} m, speed "
+          f"{figs['touchdown_speed_m_s']:.2f} m/s, max pendulum {figs['max_pendulum_deg']:.2f} "
+          f"deg; solve time median {figs['solve_time_median_s']:.3f} s, worst "
+          f"{figs['solve_time_worst_s']:.3f} s over {figs['updates']} updates")
+    print(f"  wrote {out / 'mpc.json'}")
+    return 0
+
+
 def add_optimize_parser(sub) -> None:
     o = sub.add_parser("optimize", help="optimal trajectory of a problem file, replayed on the "
                        "C plant (docs/optimal-control.md)")
@@ -892,6 +925,8 @@ def add_optimize_parser(sub) -> None:
     o.add_argument("--intervals", type=int, help="override grid.intervals")
     o.add_argument("--no-rigid", action="store_true", help="skip the rigid-variant comparison")
     o.add_argument("--verbose", action="store_true", help="IPOPT's iteration log")
+    o.add_argument("--mpc", action="store_true", help="fly the scenario with the nonlinear "
+                   "MPC tracking the solution in the output folder (-> mpc.json)")
     o.set_defaults(func=cmd_optimize)
 
 
