@@ -27,9 +27,9 @@ constraints:
   throttle_rate: 0.5            # per s
   rate_deg_s: 10.0
 grid:
-  intervals: 80                 # Gauss-Legendre collocation of degree 5 (order 10)
-  degree: 5
-  coarse_intervals: 40          # first solved on 40 intervals of degree 3, then refined
+  intervals: 70                 # Gauss-Legendre collocation of degree 6 (order 12)
+  degree: 6
+  coarse_intervals: 30          # first solved on 30 intervals of degree 3, then refined
   duration: [40.0, 300.0]       # s, bounds of the free final time
 solver:
   tol: 1.0e-6

@@ -274,6 +274,9 @@ def solve(setup: Setup, guess: dict | None = None, verbose: bool = False) -> Sol
     pr = setup.problem
     if pr.coarse_intervals:
         coarse = _solve_grid(setup, guess, verbose, pr.coarse_intervals, 3)
+        print(f"  coarse grid ({pr.coarse_intervals} intervals): {coarse.status}, "
+              f"{coarse.iterations} iterations, {coarse.wall_s:.0f} s, fuel "
+              f"{coarse.fuel_kg:.2f} kg, T {coarse.T:.1f} s", flush=True)
         guess = {"T": coarse.T, "t": coarse.t, "z": coarse.z, "u": coarse.u}
         sol = _solve_grid(setup, guess, verbose, pr.intervals, pr.degree)
         sol.iterations += coarse.iterations
@@ -826,8 +829,11 @@ def load_solution(path: Path) -> Solution:
 
 def cmd_optimize(args) -> int:
     problem = load_problem(args.problem)
-    if args.intervals:
+    if args.intervals:  # one grid: this one
         problem.intervals = args.intervals
+        problem.coarse_intervals = None
+    if args.degree:
+        problem.degree = args.degree
     out = Path(args.out) if args.out else (problem.output or Path("results") / "optimize" /
                                            problem.name)
     if args.sweep:
@@ -922,7 +928,9 @@ def add_optimize_parser(sub) -> None:
     o.add_argument("problem", type=Path)
     o.add_argument("--out", help="output folder (default results/optimize/<problem>/)")
     o.add_argument("--sweep", help="pendulum bounds in deg, comma separated (e.g. 15,10,5,2)")
-    o.add_argument("--intervals", type=int, help="override grid.intervals")
+    o.add_argument("--intervals", type=int, help="override grid.intervals (and solve on that "
+                   "grid only)")
+    o.add_argument("--degree", type=int, help="override grid.degree")
     o.add_argument("--no-rigid", action="store_true", help="skip the rigid-variant comparison")
     o.add_argument("--verbose", action="store_true", help="IPOPT's iteration log")
     o.add_argument("--mpc", action="store_true", help="fly the scenario with the nonlinear "
