@@ -27,9 +27,8 @@ constraints:
   throttle_rate: 0.5            # per s
   rate_deg_s: 10.0
 grid:
-  intervals: 70                 # Gauss-Legendre collocation of degree 6 (order 12)
-  degree: 6
-  coarse_intervals: 30          # first solved on 30 intervals of degree 3, then refined
+  intervals: 40                 # Gauss-Legendre collocation of degree 4 (order 8); finer
+  degree: 4                     # grids resolve the slosh better (docs/optimal-control.md)
   duration: [40.0, 300.0]       # s, bounds of the free final time
 solver:
   tol: 1.0e-6
