@@ -34,4 +34,5 @@ solver:
   tol: 1.0e-6
   max_iter: 400
   hessian: exact
-warm_start: scenario            # start from the scenario's recorded closed-loop flight
+warm_start: rigid               # the rigid variant solved from the scenario's recorded flight,
+                                # then the slosh-aware problem from its solution

@@ -47,7 +47,9 @@ class OcpProblem:
     tol: float = 1e-6
     max_iter: int = 1000
     hessian: str = "exact"
-    warm_start: str = "scenario"  # "scenario": its recorded closed-loop flight; "none"
+    # "scenario": its recorded closed-loop flight; "rigid": the rigid variant's solution from
+    # that flight; "none": a straight line
+    warm_start: str = "scenario"
     output: Path | None = None
     extra: dict = field(default_factory=dict)
 
@@ -179,7 +181,7 @@ def problem_from_document(doc, path: str | Path) -> OcpProblem:
     pr.tol = s.number("tol", 1e-6, 0.0, 1.0, strict_lo=True)
     pr.max_iter = int(s.number("max_iter", 1000, 1, 100000))
     pr.hessian = s.choice("hessian", "exact", ("exact", "limited-memory"))
-    pr.warm_start = top.choice("warm_start", "scenario", ("scenario", "none"))
+    pr.warm_start = top.choice("warm_start", "scenario", ("scenario", "rigid", "none"))
     out = doc.get("output")
     if out is not None:
         if not isinstance(out, str):

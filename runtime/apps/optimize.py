@@ -767,9 +767,16 @@ def run_problem(problem: OcpProblem, verbose: bool = False, rigid: bool = True,
     """Solve, replay, (rigid: solve the rigid variant and replay it on the slosh plant);
     returns the solution.json content and the pieces."""
     setup = prepare(problem)
-    if guess is None and problem.warm_start == "scenario":
+    rsetup = rsol = None
+    if rigid or problem.warm_start == "rigid":
+        rsetup = prepare(problem, slosh=False)
+    if guess is None and problem.warm_start in ("scenario", "rigid"):
         log("warm start: flying the scenario with its own GNC")
         guess = guess_from_scenario(setup)
+    if problem.warm_start == "rigid":  # the rigid variant from the flight, then from it
+        rsol = solve(rsetup, {**guess, "z": _project_flight(guess, setup, rsetup)}, verbose)
+        log(f"  rigid: {rsol.status}, fuel {rsol.fuel_kg:.2f} kg, T {rsol.T:.1f} s")
+        guess = {"T": rsol.T, "t": rsol.t, "z": _project(rsol, rsetup, setup), "u": rsol.u}
     log(f"solving: {len(setup.names)} states, {problem.intervals} intervals, modes "
         f"{', '.join(setup.modes) or 'none'}")
     sol = solve(setup, guess, verbose)
@@ -777,6 +784,7 @@ def run_problem(problem: OcpProblem, verbose: bool = False, rigid: bool = True,
         f"{sol.fuel_kg:.2f} kg, T {sol.T:.1f} s, max pendulum {sol.max_pendulum_deg:.2f} deg")
     rep, rep_res = replay(setup, sol)
     summary = {"problem": problem.name, **_solution_figures(sol),
+               "warm_start": problem.warm_start,
                "integration_error": integration_check(setup, sol),
                "model": {"states": setup.names, "modes": setup.modes,
                          "table_fit_error_max": max(setup.plant.fit_error.values(),
@@ -786,10 +794,10 @@ def run_problem(problem: OcpProblem, verbose: bool = False, rigid: bool = True,
         f"{rep['touchdown_speed_m_s']:.2f} m/s, max pendulum {rep['max_pendulum_deg']:.2f} deg")
     pieces = {"setup": setup, "sol": sol, "replay_res": rep_res}
     if rigid:
-        rsetup = prepare(problem, slosh=False)
-        rguess = {"T": sol.T, "t": sol.t, "z": _project(sol, setup, rsetup), "u": sol.u}
-        rsol = solve(rsetup, rguess, verbose)
-        log(f"  rigid: {rsol.status}, fuel {rsol.fuel_kg:.2f} kg, T {rsol.T:.1f} s")
+        if rsol is None:
+            rguess = {"T": sol.T, "t": sol.t, "z": _project(sol, setup, rsetup), "u": sol.u}
+            rsol = solve(rsetup, rguess, verbose)
+            log(f"  rigid: {rsol.status}, fuel {rsol.fuel_kg:.2f} kg, T {rsol.T:.1f} s")
         rrep, _ = replay(setup, _lift(rsol, rsetup, setup))
         summary["rigid"] = {**_solution_figures(rsol), "replay": rrep}
         pieces["rigid"] = rsol
@@ -798,6 +806,11 @@ def run_problem(problem: OcpProblem, verbose: bool = False, rigid: bool = True,
             f"{rrep['max_pendulum_deg']:.2f} deg")
     pieces["summary"] = summary
     return pieces
+
+
+def _project_flight(guess: dict, src: Setup, dst: Setup) -> np.ndarray:
+    """A guess's states (over src's names) on dst's names."""
+    return np.column_stack([guess["z"][:, src.names.index(nm)] for nm in dst.names])
 
 
 def _project(sol: Solution, src: Setup, dst: Setup) -> np.ndarray:
