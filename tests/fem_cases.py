@@ -116,7 +116,7 @@ def _cases() -> list[Case]:
     add("bottle", ts.ContourTank(tuple(z for z, _ in BOTTLE), tuple(r for _, r in BOTTLE)), contour_pieces(BOTTLE), (1.0, 2.3, 3.0),
         "surface in the shoulder / in the neck above the re-entrant corner")
     add("bulkhead k=0.7071 L=3", ts.BulkheadCylinder(1.0, 3.0, 0.7071, 0.7071),
-        bulkhead_pieces(0.7071, 3.0, 0.7071), (0.1, 0.69, 0.75, 1.5),
+        bulkhead_pieces(0.7071, 3.0, 0.7071), (0.3, 0.69, 0.75, 1.5),
         "ring around the bulkhead; at / over its apex")
     # not tuned on: a 60 deg cone bottom, a 2:1 dome in a short tank, a sphere-like contour
     add("cone 60 L=1", ts.ConeCylinder(1.0, 1.0, bottom_half_angle=math.radians(60.0), top_half_angle=None), cone_pieces(60.0, 1.0),

@@ -15,7 +15,7 @@ from tests.fem_hp import reference_modes
 MASSLESS = 1e-9  # modal mass / liquid volume below which a mode has no line of action
 
 
-def compare(case: Case, n_basis: int | None = None, p: int = 6, layers: int = 5) -> dict:
+def compare(case: Case, n_basis: int | None = None, p: int = 6, layers: int = 4) -> dict:
     """Relative deviations of the Ritz modes 1-3 from the FEM (lambda, m, hinge) and the FEM's
     own error estimate; hinge deviation relative to the tank radius (1)."""
     ref = reference_modes(list(case.pieces), case.depth, p=p, layers=layers)

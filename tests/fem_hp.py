@@ -17,8 +17,7 @@ elements are tensor Lagrange elements on Gauss-Lobatto nodes in (s, u), graded g
 towards every piece end (contour kinks, domes' junctions, apexes, the contact line) and towards
 the walls, the classical hp-FEM remedy for corner singularities (exponential convergence).
 Coincident nodes (a collapsed edge at an apex or a cusp) are merged; nodes on the axis carry
-F = 0. The interior unknowns are eliminated exactly (sparse LU), leaving a dense generalised
-eigenproblem on the free-surface nodes.
+F = 0. The eigenproblem M x = (1/lambda) K x is solved by Lanczos with K^-1 from a sparse LU.
 
 Outputs per mode: lambda_n, m_n / rho = pi lambda (int r^2 f dr)^2 / int r f^2 dr (f = F on the
 surface), and the hinge h_n = l_n + b_n with the bob height from Green's theorem,
@@ -35,7 +34,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.polynomial import Polynomial
@@ -59,6 +57,9 @@ class Modes:
     mass: np.ndarray  # m_n / rho [length^3]
     hinge: np.ndarray  # [length], heights as the pieces'
     volume: float  # liquid volume [length^3] (a check of the mesh)
+
+
+N_EXTRA = 4
 
 
 def _gll(p: int) -> np.ndarray:
@@ -96,8 +97,8 @@ def _graded(layers: int, ratio: float, n_mid: int, low: bool, high: bool) -> np.
 
 def _graded2(low: int, high: int, ratio: float, n_mid: int) -> np.ndarray:
     """As _graded, with `low` layers towards 0 and `high` towards 1."""
-    mid = np.linspace(0.25, 0.75, n_mid + 1)
-    return np.array([0.0, *(0.25 * ratio**k for k in range(low, 0, -1)), *mid,
+    mid = np.linspace(0.25 if low else 0.0, 0.75, n_mid + 1)
+    return np.array([*([0.0] if low else []), *(0.25 * ratio**k for k in range(low, 0, -1)), *mid,
                      *(1.0 - 0.25 * ratio**k for k in range(1, high + 1)), 1.0])
 
 
@@ -105,6 +106,11 @@ def _closes_low(pc: Piece, scale: float) -> bool:
     """The liquid closes to a point (an apex on the axis) at the bottom of the piece."""
     w_in0 = 0.0 if pc.w2_in is None else max(pc.w2_in(pc.z0), 0.0)
     return pc.w2_in is None and pc.w2_out(pc.z0) - w_in0 <= 1e-14 * scale**2
+
+
+def _cusp_low(pc: Piece, scale: float) -> bool:
+    """The inner and outer walls meet at the bottom of the piece (a bulkhead's equator)."""
+    return pc.w2_in is not None and pc.w2_out(pc.z0) - pc.w2_in(pc.z0) <= 1e-14 * scale**2
 
 
 def _sqrt_and_slope(w2: Polynomial | None, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -118,7 +124,7 @@ def _sqrt_and_slope(w2: Polynomial | None, z: np.ndarray) -> tuple[np.ndarray, n
 
 
 def solve(pieces: list[Piece], h: float, p: int, layers: int, n_modes: int = 3,
-          ratio: float = 0.2) -> Modes:
+          ratio: float = 0.35) -> Modes:
     """Lowest n_modes lateral modes of the liquid below z = h at order p with `layers`
     geometric layers at every graded end (lengths in the pieces' unit)."""
     cut = [pc for pc in pieces if pc.z0 < h]
@@ -127,7 +133,7 @@ def solve(pieces: list[Piece], h: float, p: int, layers: int, n_modes: int = 3,
     has_inner = any(pc.w2_in is not None for pc in cut)
     s_cuts = _graded(layers, ratio, 2, low=has_inner, high=True)
     gll = _gll(p)
-    xg, wg = leg.leggauss(p + 4)
+    xg, wg = leg.leggauss(p + N_EXTRA)
     nv, nd = _lagrange(gll, xg)
     n_s = (s_cuts.size - 1) * p + 1
     s_nodes = np.concatenate([
@@ -160,6 +166,8 @@ def solve(pieces: list[Piece], h: float, p: int, layers: int, n_modes: int = 3,
         lengthish = (pc.z1 - pc.z0) / scale
         # an apex piece (z ~ u^2) is graded twice as fast in z already
         low_layers = (layers + 1) // 2 if _closes_low(pc, scale) else layers
+        if _cusp_low(pc, scale):  # the walls meet tangentially: no corner to resolve, and
+            low_layers = 0  # elements there would be slivers of width ~ z^2
         u_cuts = _graded2(low_layers, layers, ratio, max(2, int(np.ceil(2 * lengthish))))
         u_nodes = np.concatenate([
             a + (b - a) * 0.5 * (gll[(1 if (i or k) else 0):] + 1.0)
@@ -242,25 +250,20 @@ def solve(pieces: list[Piece], h: float, p: int, layers: int, n_modes: int = 3,
                           (np.concatenate(mass_rows), np.concatenate(mass_cols))),
                          shape=(n_dof, n_dof))
 
-    free = ~on_axis
-    surface = np.zeros(n_dof, dtype=bool)
-    surface[surf] = True
-    s_idx = np.flatnonzero(surface & free)
-    i_idx = np.flatnonzero(~surface & free)
-    k_ii = stiff[i_idx][:, i_idx].tocsc()
-    k_is = stiff[i_idx][:, s_idx].toarray()
-    k_ss = stiff[s_idx][:, s_idx].toarray()
-    lu = spla.splu(k_ii, permc_spec="MMD_AT_PLUS_A")
-    # column by column: SuperLU's multi-right-hand-side solve is much slower here
-    x_is = np.column_stack([lu.solve(np.ascontiguousarray(k_is[:, j]))
-                            for j in range(k_is.shape[1])])
-    schur = k_ss - k_is.T @ x_is
-    schur = 0.5 * (schur + schur.T)
-    m_ss = mass[s_idx][:, s_idx].toarray()
-    lam, vec = la.eigh(schur, m_ss, subset_by_index=[0, n_modes - 1])
+    # M x = mu K x for the largest mu = 1/lambda (Lanczos with K^-1 by sparse LU): no
+    # Schur complement, whose K_SS - K_SI K_II^-1 K_IS cancels ~1/(lambda h_min) digits
+    free = np.flatnonzero(~on_axis)
+    k_ff = stiff[free][:, free].tocsc()
+    m_ff = mass[free][:, free].tocsc()
+    lu = spla.splu(k_ff, permc_spec="MMD_AT_PLUS_A")
+    k_inv = spla.LinearOperator(k_ff.shape, matvec=lu.solve, dtype=float)
+    start = np.ones(free.size)
+    mu, vec = spla.eigsh(m_ff, k=n_modes, M=k_ff, Minv=k_inv, which="LA", tol=1e-15,
+                         v0=start, ncv=max(4 * n_modes, 20))
+    order = np.argsort(-mu)
+    lam = 1.0 / mu[order]
     full = np.zeros((n_dof, n_modes))
-    full[s_idx] = vec
-    full[i_idx] = -x_is @ vec
+    full[free] = vec[:, order]
     # modal masses: pi lambda c^2 / (f' M f); hinge = 1/lambda + bob (volume identity)
     c = c_vec @ full
     norm = np.einsum("in,in->n", full, mass @ full)
@@ -283,19 +286,50 @@ class Reference:
     coarse: Modes
 
 
-def reference_modes(pieces: list[Piece], h: float, p: int = 6, layers: int = 5,
+def _truncated(pieces: list[Piece], zc: float) -> list[Piece]:
+    first = pieces[0]
+    return [Piece(first.z0 + zc, first.z1, first.w2_out, first.w2_in), *pieces[1:]]
+
+
+def _levels(pieces, h, p, layers, n_modes):
+    return solve(pieces, h, p, layers, n_modes), solve(pieces, h, p + 2, layers + 1, n_modes)
+
+
+def reference_modes(pieces: list[Piece], h: float, p: int = 6, layers: int = 4,
                     n_modes: int = 3) -> Reference:
     """Modes at (p, layers) and (p + 2, layers + 1); returns the finer and the relative
-    differences (the error estimate of the coarser, an upper bound for the finer). Beyond
-    p ~ 9 or ~7 layers of ratio 0.2 rounding takes over (~2e-8: the graded elements are thin)."""
-    coarse = solve(pieces, h, p, layers, n_modes)
-    fine = solve(pieces, h, p + 2, layers + 1, n_modes)
+    differences (the error estimate of the coarser, an upper bound for the finer).
 
-    def rel(a, b, scale):
-        return np.abs(a - b) / np.abs(scale)
+    Grading ratio 0.35: stronger grading (0.15-0.2, 6-8 layers) makes elements so thin that the
+    assembled stiffness loses digits (1e-7 .. 1e-4 noise, worst in thin sheared rings). A cusp
+    at the bottom (a bulkhead's equator, where the walls meet tangentially and the liquid is a
+    sliver of width ~ z^2) is cut off at zc = 0.01 and 0.02 R and extrapolated to zc = 0 with the
+    sliver's volume law zc^3; the extrapolation step is added to the error estimate."""
+    cusp = _cusp_low(pieces[0], max(float(np.sqrt(max(pc.w2_out(pc.z0), pc.w2_out(pc.z1))))
+                                    for pc in pieces))
+    if not cusp:
+        coarse, fine = _levels(pieces, h, p, layers, n_modes)
+        extra = None
+    else:
+        c1, f1 = _levels(_truncated(pieces, 0.01), h, p, layers, n_modes)
+        c2, f2 = _levels(_truncated(pieces, 0.02), h, p, layers, n_modes)
 
-    err = Modes(lam=rel(fine.lam, coarse.lam, fine.lam),
-                mass=rel(fine.mass, coarse.mass, fine.mass),
-                hinge=rel(fine.hinge, coarse.hinge, fine.hinge),
+        def extrapolate(a: Modes, b: Modes) -> Modes:
+            return Modes(*((8.0 * x - y) / 7.0 for x, y in
+                           ((a.lam, b.lam), (a.mass, b.mass), (a.hinge, b.hinge))),
+                         volume=(8.0 * a.volume - b.volume) / 7.0)
+        coarse, fine = extrapolate(c1, c2), extrapolate(f1, f2)
+        extra = Modes(lam=np.abs(f1.lam - fine.lam), mass=np.abs(f1.mass - fine.mass),
+                      hinge=np.abs(f1.hinge - fine.hinge), volume=0.0)
+
+    def rel(a, b, scale, add=0.0):
+        return (np.abs(a - b) + add) / np.abs(scale)
+
+    def add(name):
+        return 0.0 if extra is None else 0.5 * getattr(extra, name)
+
+    err = Modes(lam=rel(fine.lam, coarse.lam, fine.lam, add("lam")),
+                mass=rel(fine.mass, coarse.mass, fine.mass, add("mass")),
+                hinge=rel(fine.hinge, coarse.hinge, fine.hinge, add("hinge")),
                 volume=abs(fine.volume - coarse.volume) / fine.volume)
     return Reference(modes=fine, error=err, coarse=coarse)
