@@ -41,7 +41,7 @@ How the parameters are obtained
   evaluated *exactly* by Gauss-Legendre quadrature (the integrands are polynomials in r and z
   on every piece of the liquid, including under the spherical domes). Conditioning is handled
   by an SVD of the weighted-gradient matrix (an orthonormal basis of the energy regularised by
-  (tau s_0)^2 |a|^2, tau = 3e-7, which damps the directions that are rounding noise, §3.4), so
+  (tau s_0)^2 |a|^2, tau = 1e-12, which damps the directions that are rounding noise, §3.4), so
   the generalized problem reduces to the SVD of the free-surface trace matrix. All of it is
   computed with generator/deterministic.py (no BLAS, LAPACK or libm: Householder QR and
   one-sided Jacobi SVD in elementwise numpy, Gauss-Legendre nodes from exact integers), so the
@@ -145,7 +145,10 @@ _N_SERIES = 4000  # terms of the cylinder infinite-mode series
 _BASIS_DEFAULT = 40  # solid harmonics used by the Ritz solver (see the convergence study)
 _BASIS_REENTRANT = 56  # ... when the free surface is above the centre of its dome
 _M0_FLOOR = 1e-9  # ParameterTable: m0 is never allowed below this fraction of m_liq
-_RITZ_REGULARISATION = 3e-7  # tau: energy regularisation of the Ritz basis (see _ritz_solve)
+_ESTIMATE_FRACTION = 0.6  # the error estimate's coarser basis, a fraction of K
+_RITZ_REGULARISATION = 1e-12  # tau: energy regularisation of the basis (_ritz_from_quadrature)
+ACCURACY_MODE1 = 1e-6  # stated relative accuracy of mode 1 (lambda, m, hinge) ...
+ACCURACY_HIGHER = 1e-5  # ... and of modes 2-3: tables whose estimates exceed it warn
 SOLVER_DIGITS = 10  # significant digits kept of every computed tank parameter (see rounded)
 
 
@@ -492,6 +495,9 @@ class EMMParameters:
     lengths: tuple[float, ...]
     hinge_heights: tuple[float, ...]
     frequency_factors: tuple[float, ...]
+    # per kept mode, the solver's error estimate (relative lambda, m_i, hinge / max(hinge, R)):
+    # the difference to a ~0.6 K-harmonic solve (tank_physics._estimate); zeros for closed forms
+    error_estimate: tuple[tuple[float, float, float], ...] = ()
 
     @property
     def n_modes(self) -> int:
@@ -530,6 +536,8 @@ class _Modes:
     # per mode: wall integral of |grad_t Phi|^2 over volume integral of |grad Phi|^2 [1/m]
     # (Stokes-layer damping, docs/physics.md §4.5); None without the wall's area weights
     wall_dissipation: np.ndarray | None = None
+    # error estimate (3, modes): relative lambda, m and hinge / max(hinge, R) (see _estimate)
+    estimate: np.ndarray | None = None
 
 
 @lru_cache(maxsize=1)
@@ -727,28 +735,41 @@ def _ritz_from_quadrature(k_max, radius, hs, r_dom, z_dom, w_dom, z_cg, r_wall, 
     # scaled coefficients, K = tri' tri, s_0 its largest singular value): the solid harmonics
     # are nearly dependent on a thin or long liquid (singular values down to 1e-25 s_0), and
     # directions computed from s < 1e-8 s_0 are rounding noise. Damping them smoothly (no rank
-    # decision, continuous in the depth) bounds the condition number by 1/tau^2; the modes
-    # hardly use them (components < 1e-9), so the results move < 2e-7, below the convergence
-    # error (§3.4). The basis is to_orth = L^-1 with L'L = K + (tau s_0)^2 I (L: the triangle
+    # decision, continuous in the depth) bounds the condition number by 1/tau^2. tau = 1e-12:
+    # the former 3e-7 moved results by up to 8e-3 (a bulkhead apex) and 3e-5 (a cone-cylinder
+    # kink) against the converged finite elements (tests/test_tank_fem.py); with 1e-12 none of
+    # the case list's results is worse and the machine independence is the arithmetic's. (§3.4)
+    # The basis is to_orth = L^-1 with L'L = K + (tau s_0)^2 I (L: the triangle
     # of the QR of [tri; tau s_0 I]); any T with T'(K + (tau s_0)^2 I)T = I gives the same
     # modes (the ones of V diag(1/sqrt(s^2 + (tau s_0)^2)) from an SVD of tri up to a rotation).
     k = tri.shape[0]
     damping = _RITZ_REGULARISATION * det.largest_singular_value(tri)
-    stacked = np.concatenate([tri.T, damping * np.eye(k)], axis=1)  # columns of [tri; mu I]
-    to_orth = det.triangular_inverse(det.householder_r(stacked))
-    s2, v2t = det.jacobi_svd(det.matmul(trace, to_orth))
-    good = s2 > s2[0] * 1e-10
-    lam = 1.0 / s2[good] ** 2
-    coef = det.matmul(to_orth, v2t[good].T) / col[:, None]  # columns: modes in the raw basis
-    coef_t = np.ascontiguousarray(coef.T)
-
-    f_fs = det.matmul(coef_t, val_fs)
-    c = det.matmul(f_fs, r_fs * w_fs)  # pi int r^2 f dr
-    norm = det.matmul(f_fs**2, w_fs)  # pi int r f^2 dr
-    mass = lam * c * c / norm  # m_n / rho (units R^3)
     val_wall = basis(r_wall, z_wall)[0]
-    f_wall = det.matmul(coef_t, val_wall)
-    hinge = det.matmul(f_wall, w_moment) / det.matmul(f_wall, w_force)
+
+    def reduced(kk: int):
+        """Modes of the first kk harmonics: the leading kk x kk block of tri is the QR triangle
+        of the first kk columns, so a coarser basis costs only this small reduction."""
+        stacked = np.concatenate([tri[:kk, :kk].T, damping * np.eye(kk)], axis=1)
+        to_orth = det.triangular_inverse(det.householder_r(stacked))
+        s2, v2t = det.jacobi_svd(det.matmul(np.ascontiguousarray(trace[:, :kk]), to_orth))
+        good = s2 > s2[0] * 1e-10
+        lam = 1.0 / s2[good] ** 2
+        coef = det.matmul(to_orth, v2t[good].T) / col[:kk, None]  # columns: raw-basis modes
+        coef_t = np.ascontiguousarray(coef.T)
+        f_fs = det.matmul(coef_t, val_fs[:kk])
+        c = det.matmul(f_fs, r_fs * w_fs)  # pi int r^2 f dr
+        norm = det.matmul(f_fs**2, w_fs)  # pi int r f^2 dr
+        mass = lam * c * c / norm  # m_n / rho (units R^3)
+        f_wall = det.matmul(coef_t, val_wall[:kk])
+        hinge = det.matmul(f_wall, w_moment) / det.matmul(f_wall, w_force)
+        return lam, mass, hinge, coef, to_orth
+
+    lam, mass, hinge, coef, to_orth = reduced(k)
+    # error estimate: the same solve with the first ~0.6 K harmonics. Measured against the
+    # converged finite elements (tests/test_tank_fem.py) the difference is >= 1.9 times the
+    # error of the K-harmonic result wherever that exceeds 1e-7, so it is an upper bound.
+    coarse = reduced(max(4, int(round(_ESTIMATE_FRACTION * k))))
+    estimate = _estimate((lam, mass, hinge), coarse[:3], float(np.sum(w_dom)))
 
     # --- rigid-lid pitch inertia about the liquid CoM: Neumann data (z - z_ref) n_r - r n_z
     b = det.matmul(val_wall, w_moment - z_cg * w_force)
@@ -761,9 +782,28 @@ def _ritz_from_quadrature(k_max, radius, hs, r_dom, z_dom, w_dom, z_cg, r_wall, 
         hinge=hinge * radius,
         lid_inertia=lid * radius**5,
         z_ref=z_cg * radius,
+        estimate=estimate,
         wall_dissipation=_wall_dissipation(coef, basis, r_dom, z_dom, w_dom, r_wall, z_wall,
                                            wall_area, radius),
     )
+
+
+def _estimate(fine, coarse, half_volume: float) -> np.ndarray:
+    """(3, n) relative differences of lambda, m and hinge (over max(|hinge|, R); units of R)
+    between the K- and the ~0.6 K-harmonic solutions, for the first MAX_MODES modes; modes
+    without mass (< 1e-12 of the liquid: no line of action) count only by lambda."""
+    n = min(MAX_MODES, fine[0].size, coarse[0].size)
+    out = np.zeros((3, MAX_MODES))
+    lam, mass, hinge = (np.asarray(v[:n]) for v in fine)
+    lam_c, mass_c, hinge_c = (np.asarray(v[:n]) for v in coarse)
+    out[0, :n] = np.abs(lam - lam_c) / lam
+    massive = mass > 1e-12 * half_volume
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out[1, :n] = np.where(massive, np.abs(mass - mass_c) / np.abs(mass), 0.0)
+        out[2, :n] = np.where(massive, np.abs(hinge - hinge_c) / np.maximum(np.abs(hinge), 1.0),
+                              0.0)
+    out[:, n:] = np.inf  # modes the coarse basis did not find
+    return out
 
 
 _DISSIPATION_MODES = 1  # modes whose wall dissipation is computed (tank_damping uses mode 1)
@@ -888,11 +928,13 @@ def emm_parameters(
         j_rest = rounded(_cylinder_impulsive_inertia(radius, h, rho)
                          + float(np.sum(m_all[n:] * bob[n:] ** 2)))
         i0 = j_rest - m0 * h0 * h0
+        estimate = tuple((0.0, 0.0, 0.0) for _ in range(n))
     else:
         _check_ritz_range(geometry, h)
         modes = _ritz_modes(geometry, h, n_basis)
         if modes.lam.size < n:
             raise RuntimeError(f"Ritz solver found only {modes.lam.size} modes")
+        estimate = tuple(tuple(float(v) for v in modes.estimate[:, i]) for i in range(n))
         lams = rounded(modes.lam[:n])
         lengths = 1.0 / lams
         masses = rounded(rho * modes.mass[:n], scale=mass)
@@ -931,6 +973,7 @@ def emm_parameters(
         lengths=tuple(float(v) for v in lengths),
         hinge_heights=tuple(float(v) for v in hinges),
         frequency_factors=tuple(float(v) for v in lams),
+        error_estimate=estimate,
     )
 
 
@@ -1076,6 +1119,9 @@ class ParameterTable:
             masses.append(piece_m)
             shapes.append(shape)
         self._setup(masses, shapes, n, geometry, rho, rho * geometry.volume_total, None)
+        grid = sorted(cache)
+        self.accuracy_depths = np.array(grid)
+        self.accuracy = np.array([cache[d].error_estimate for d in grid]).reshape(len(grid), n, 3)
 
     # ----------------------------------------------------------------------------------------
     def _setup(self, masses, shapes, n_modes, geometry, density, capacity, moment) -> None:
@@ -1093,6 +1139,30 @@ class ParameterTable:
         self.shape_table = np.concatenate([y[k] for y, k in zip(shapes, keep, strict=True)])
         self._shape = _PiecewiseSpline(masses, shapes)
         self._moment = None if moment is None else _spline(self.liquid_mass, moment)
+        self.accuracy_depths = None  # solver error estimates at the grid (computed tables)
+        self.accuracy = None
+
+    def accuracy_summary(self) -> dict | None:
+        """The worst error estimate of the solves behind the table (None for a user table):
+        mode 1 (max of relative lambda, m, hinge) and modes 2-3, each with the fill [0-1] where
+        it occurs, and whether they are within ACCURACY_MODE1 / ACCURACY_HIGHER."""
+        if self.accuracy is None or self.n_modes == 0:
+            return None
+        geo = self.geometry
+        fills = np.asarray(geo.volume(self.accuracy_depths), dtype=float) / geo.volume_total
+        out: dict = {}
+        for label, sel, target in (("mode1", slice(0, 1), ACCURACY_MODE1),
+                                   ("modes23", slice(1, 3), ACCURACY_HIGHER)):
+            part = self.accuracy[:, sel, :]
+            if part.size == 0:
+                continue
+            worst = np.max(part.reshape(part.shape[0], -1), axis=1)
+            j = int(np.argmax(worst))
+            q = ("lambda", "m", "hinge")[int(np.argmax(part[j].max(axis=0)))]
+            out[label] = {"estimate": float(rounded(worst[j], 2)),
+                          "fill": round(float(fills[j]), 4),
+                          "quantity": q, "target": target, "met": bool(worst[j] <= target)}
+        return out
 
     @property
     def names(self) -> tuple[str, ...]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 from numpy.polynomial import Polynomial as P
 
 from slosh.generator import tank_physics as tp
@@ -84,6 +85,11 @@ def contour_pieces(points) -> tuple[Piece, ...]:
                  for (z0, r0), (z1, r1) in zip(points[:-1], points[1:], strict=True))
 
 
+def _cone(length: float, bottom: float, top: float | None) -> ts.ConeCylinder:
+    return ts.ConeCylinder(1.0, length, bottom_half_angle=math.radians(bottom),
+                           top_half_angle=None if top is None else math.radians(top))
+
+
 def _cases() -> list[Case]:
     out: list[Case] = []
 
@@ -107,21 +113,32 @@ def _cases() -> list[Case]:
         "closing top at 2.4 (75 %)")
     for deg in (20.0, 30.0, 45.0):
         zc = 1.0 / math.tan(math.radians(deg))
-        add(f"cone {deg:g} L=2", ts.ConeCylinder(1.0, 2.0, bottom_half_angle=math.radians(deg), top_half_angle=None),
+        add(f"cone {deg:g} L=2", _cone(2.0, deg, None),
             cone_pieces(deg, 2.0), (0.6 * zc, zc + 0.05, zc + 1.0),
             "cone-cylinder kink just below / below the surface")
     zt = 1.0 / math.tan(math.radians(30.0)) + 2.0
-    add("cone 30/45 L=2", ts.ConeCylinder(1.0, 2.0, bottom_half_angle=math.radians(30.0), top_half_angle=math.radians(45.0)),
+    add("cone 30/45 L=2", _cone(2.0, 30.0, 45.0),
         cone_pieces(30.0, 2.0, 45.0), (zt + 0.3,), "surface in the top cone (kink below)")
-    add("bottle", ts.ContourTank(tuple(z for z, _ in BOTTLE), tuple(r for _, r in BOTTLE)), contour_pieces(BOTTLE), (1.0, 2.3, 3.0),
+    bottle = ts.ContourTank(tuple(z for z, _ in BOTTLE), tuple(r for _, r in BOTTLE))
+    add("bottle", bottle, contour_pieces(BOTTLE), (1.0, 2.3, 3.0),
         "surface in the shoulder / in the neck above the re-entrant corner")
     add("bulkhead k=0.7071 L=3", ts.BulkheadCylinder(1.0, 3.0, 0.7071, 0.7071),
         bulkhead_pieces(0.7071, 3.0, 0.7071), (0.3, 0.69, 0.75, 1.5),
         "ring around the bulkhead; at / over its apex")
-    # not tuned on: a 60 deg cone bottom, a 2:1 dome in a short tank, a sphere-like contour
-    add("cone 60 L=1", ts.ConeCylinder(1.0, 1.0, bottom_half_angle=math.radians(60.0), top_half_angle=None), cone_pieces(60.0, 1.0),
+    # not tuned on: a 60 deg cone bottom, a spline contour (a vase), a short 2:1 domed tank
+    add("cone 60 L=1", _cone(1.0, 60.0, None), cone_pieces(60.0, 1.0),
         (0.4, 1.2), "")
+    vase = ((0.0, 0.6), (0.8, 1.0), (1.6, 0.8), (2.2, 0.9))
+    spline = ts.ContourTank(tuple(z for z, _ in vase), tuple(r for _, r in vase), "spline")
+    add("spline vase", spline, tuple(Piece(s.z0, s.z1, P(_shifted(s.outer, s.z0)))
+                                      for s in spline.slices), (0.5, 1.2), "")
     return out
+
+
+def _shifted(coef, z0: float) -> np.ndarray:
+    """Ascending coefficients in t = z - z0 -> in z (the spline's own cubic pieces: the FEM
+    takes the project's spline of r^2 as the geometry, an exact cubic per piece)."""
+    return (P(list(coef))(P([-z0, 1.0]))).coef
 
 
 CASES = _cases()
