@@ -12,6 +12,7 @@ import json
 import platform
 import re
 import shutil
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -29,6 +30,7 @@ from slosh.generator.kernels import load_kernels
 from slosh.generator.layout import build_layout, initial_state, nominal_parameters
 from slosh.generator.paths import cache_dir, generated_dir
 from slosh.generator.plant import context_sha256, plant_context
+from slosh.generator.propellant import accuracy, accuracy_warnings
 from slosh.generator.sources import generator_sha256
 from slosh.generator.vehicle import load_vehicle
 
@@ -163,7 +165,8 @@ def build(
             "params": list(lay.params),
             "outputs": list(lay.outputs),
             "tanks": [
-                {"name": t.name, "n_modes": t.n_modes, "fluid": t.fluid} for t in spec.tanks
+                {"name": t.name, "n_modes": t.n_modes, "fluid": t.fluid,
+                 "accuracy": accuracy(t)} for t in spec.tanks
             ],
             "nominal_params": nominal_parameters(spec),
             # the plant (<name>_plant.h): its vectors and the hash of its vehicle data
@@ -187,6 +190,8 @@ def build(
             "c_function_bytes": {**c_function_sizes(c_files[f"{spec.name}_model.c"]),
                                  **c_function_sizes(c_files[f"{spec.name}_plant.c"])},
         }
+        for line in accuracy_warnings(spec.tanks):  # the solver's estimate (docs/tanks.md)
+            print(line, file=sys.stderr)
         (tmp / "summary.md").write_text(_summary(spec, lay, manifest))
         (tmp / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
         _swap_in(tmp, out_dir)

@@ -140,3 +140,43 @@ def nominal_parameters(tank: TankSpec, n_modes: int) -> Nominal:
     modes = tuple((float(values[3 + 3 * i]), float(values[4 + 3 * i]),
                    float(values[5 + 3 * i])) for i in range(n_modes))
     return Nominal(float(values[0]), float(values[1]), float(values[2]), modes)
+
+
+def accuracy(tank: TankSpec) -> dict | None:
+    """The solver's error estimate behind a tank's parameters (tank_physics: worst of the
+    table's solves, or the one solve at the fixed load; None without a geometry or for the
+    closed-form cylinder): per 'mode1' / 'modes23' the estimate, the fill where it is worst,
+    the quantity, the stated target and whether it is met."""
+    if tank.geometry is None or tank.n_modes == 0:
+        return None
+    geo = geometry_object(tank.geometry)
+    if isinstance(geo, tp.Cylinder):
+        return None
+    if tank.drains:
+        return parameter_table(tank).accuracy_summary()
+    e = tp.emm_parameters(geo, tank.fluid_props.density, tank.liquid_mass, tank.n_modes)
+    out = {}
+    for label, modes, target in (("mode1", e.error_estimate[:1], tp.ACCURACY_MODE1),
+                                 ("modes23", e.error_estimate[1:], tp.ACCURACY_HIGHER)):
+        if not modes:
+            continue
+        worst = max(max(m) for m in modes)
+        q = ("lambda", "m", "hinge")[max(range(3), key=lambda i: max(m[i] for m in modes))]
+        out[label] = {"estimate": float(tp.rounded(worst, 2)), "fill": round(e.fill, 4),
+                      "quantity": q, "target": target, "met": bool(worst <= target)}
+    return out
+
+
+def accuracy_warnings(tanks) -> list[str]:
+    """One line per tank whose parameters miss the stated accuracy (naming the tank, the fill
+    and the figure), for the build to print."""
+    lines = []
+    for tank in tanks:
+        acc = accuracy(tank) or {}
+        for label, what in (("mode1", "mode 1"), ("modes23", "modes 2-3")):
+            a = acc.get(label)
+            if a is not None and not a["met"]:
+                lines.append(
+                    f"warning: tank {tank.name}: {what} {a['quantity']} estimated accurate to "
+                    f"{a['estimate']:.1e} (stated {a['target']:.0e}) at fill {a['fill']:.3f}")
+    return lines

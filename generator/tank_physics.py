@@ -768,8 +768,11 @@ def _ritz_from_quadrature(k_max, radius, hs, r_dom, z_dom, w_dom, z_cg, r_wall, 
     # error estimate: the same solve with the first ~0.6 K harmonics. Measured against the
     # converged finite elements (tests/test_tank_fem.py) the difference is >= 1.9 times the
     # error of the K-harmonic result wherever that exceeds 1e-7, so it is an upper bound.
-    coarse = reduced(max(4, int(round(_ESTIMATE_FRACTION * k))))
-    estimate = _estimate((lam, mass, hinge), coarse[:3], float(np.sum(w_dom)))
+    if _ESTIMATE_FRACTION:
+        coarse = reduced(max(4, int(round(_ESTIMATE_FRACTION * k))))
+        estimate = _estimate((lam, mass, hinge), coarse[:3], float(np.sum(w_dom)))
+    else:  # switched off (runtime/apps/bench_tables.py: the cost of the estimate)
+        estimate = np.zeros((3, MAX_MODES))
 
     # --- rigid-lid pitch inertia about the liquid CoM: Neumann data (z - z_ref) n_r - r n_z
     b = det.matmul(val_wall, w_moment - z_cg * w_force)
@@ -934,7 +937,14 @@ def emm_parameters(
         modes = _ritz_modes(geometry, h, n_basis)
         if modes.lam.size < n:
             raise RuntimeError(f"Ritz solver found only {modes.lam.size} modes")
-        estimate = tuple(tuple(float(v) for v in modes.estimate[:, i]) for i in range(n))
+        # plus the rounding to SOLVER_DIGITS of the liquid mass / the tank height (rounded())
+        ulp = 0.5 * 10.0 ** (1 - SOLVER_DIGITS)
+        estimate = tuple(
+            (float(modes.estimate[0, i]) + ulp,
+             float(modes.estimate[1, i]) + ulp * mass / max(rho * modes.mass[i], 1e-300),
+             float(modes.estimate[2, i]) + ulp * geometry.height / max(
+                 abs(modes.hinge[i]), geometry.radius))
+            for i in range(n))
         lams = rounded(modes.lam[:n])
         lengths = 1.0 / lams
         masses = rounded(rho * modes.mass[:n], scale=mass)

@@ -1,0 +1,65 @@
+"""The tank solver against a converged independent reference: high-order axisymmetric finite
+elements (tests/fem_hp.py) over tests/fem_cases.py's case list (docs/tanks.md §3.2, whose
+accuracy table `python -m tests.fem_compare` prints).
+
+* The reference is checked against exact solutions (the flat cylinder's closed forms, the 45°
+  cone's single mode) and by its own convergence (two resolutions).
+* The solver's error estimate (EMMParameters.error_estimate) is checked to bound its true error
+  on every case; where the estimate says the stated accuracy is met, it is.
+* The cases docs/tanks.md states within 1e-6 (mode 1) and 1e-5 (modes 2-3) are within it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.polynomial import Polynomial as P
+
+from slosh.generator import tank_physics as tp
+from tests.fem_cases import CASES, cone_pieces
+from tests.fem_compare import compare
+from tests.fem_hp import Piece, reference_modes, solve
+
+XI = np.array([1.8411837813406593, 5.331442773525032, 8.536316366346286])  # zeros of J1'
+
+
+def test_fem_reproduces_the_cylinder_closed_forms() -> None:
+    h = 0.7
+    m = solve([Piece(0.0, 2.0, P([1.0]))], h, 6, 4)
+    lam = XI * np.tanh(XI * h)
+    frac = 2.0 * np.tanh(XI * h) / (XI * (XI * XI - 1.0) * h)
+    hinge = h - 2.0 / XI * np.tanh(0.5 * XI * h) + 1.0 / lam  # bob + length (physics.md §3.2)
+    np.testing.assert_allclose(m.lam, lam, rtol=1e-8)
+    np.testing.assert_allclose(m.volume, math.pi * h, rtol=1e-13)
+    np.testing.assert_allclose(m.mass / m.volume, frac, rtol=1e-7)
+    np.testing.assert_allclose(m.hinge, hinge, rtol=1e-8)
+
+
+def test_fem_reproduces_the_45_degree_cone() -> None:
+    h = 0.6  # surface in the cone: lambda = 1/h, m1 = 3/4 m, hinge 8h/5 (docs/tanks.md §3.4)
+    ref = reference_modes(list(cone_pieces(45.0, 2.0)), h)
+    m = ref.modes
+    assert abs(m.lam[0] * h - 1.0) < 1e-9
+    assert abs(m.mass[0] / m.volume - 0.75) < 1e-9
+    assert abs(m.hinge[0] - 1.6 * h) < 1e-9 * h
+    assert np.all(m.mass[1:] < 1e-9 * m.volume)  # every other mode massless
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_solver_against_converged_fem(case) -> None:
+    r = compare(case)
+    dev, est, fem = r["dev"], r["est"], r["fem"]
+    # the reference converged: its two resolutions agree far below the solver's targets
+    assert fem.max() < 2e-6, f"FEM not converged: {fem.max():.1e}"
+    # the estimate bounds the true error (beyond the reference's own uncertainty)
+    slack = 3.0 * fem + 2e-8
+    assert np.all(est + slack >= dev), (
+        f"estimate {est.max():.1e} below the deviation {dev.max():.1e}\n{dev}\n{est}")
+    # so where the estimate meets the stated accuracy, the solver does
+    if est[0].max() <= tp.ACCURACY_MODE1:
+        assert dev[0].max() <= tp.ACCURACY_MODE1
+    if est[1:].max() <= tp.ACCURACY_HIGHER:
+        assert dev[1:].max() <= tp.ACCURACY_HIGHER
