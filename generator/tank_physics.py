@@ -145,7 +145,8 @@ _N_SERIES = 4000  # terms of the cylinder infinite-mode series
 _BASIS_DEFAULT = 40  # solid harmonics used by the Ritz solver (see the convergence study)
 _BASIS_REENTRANT = 56  # ... when the free surface is above the centre of its dome
 _M0_FLOOR = 1e-9  # ParameterTable: m0 is never allowed below this fraction of m_liq
-_ESTIMATE_FRACTION = 0.6  # the error estimate's coarser basis, a fraction of K
+_ESTIMATE_FRACTION = 0.6  # the error estimate's coarser basis, a fraction of K ...
+_ESTIMATE_SAFETY = 3.0  # ... and the factor on the change (see _ritz_from_quadrature)
 _RITZ_REGULARISATION = 1e-12  # tau: energy regularisation of the basis (_ritz_from_quadrature)
 ACCURACY_MODE1 = 1e-6  # stated relative accuracy of mode 1 (lambda, m, hinge) ...
 ACCURACY_HIGHER = 1e-5  # ... and of modes 2-3: tables whose estimates exceed it warn
@@ -765,9 +766,10 @@ def _ritz_from_quadrature(k_max, radius, hs, r_dom, z_dom, w_dom, z_cg, r_wall, 
         return lam, mass, hinge, coef, to_orth
 
     lam, mass, hinge, coef, to_orth = reduced(k)
-    # error estimate: the same solve with the first ~0.6 K harmonics. Measured against the
-    # converged finite elements (tests/test_tank_fem.py) the difference is >= 1.9 times the
-    # error of the K-harmonic result wherever that exceeds 1e-7, so it is an upper bound.
+    # error estimate: _ESTIMATE_SAFETY times the change from a solve with the first ~0.6 K
+    # harmonics. Measured against the converged finite elements (tests/test_tank_fem.py) the
+    # change alone underestimates where the convergence stalls (re-entrant corner 0.76, bulkhead
+    # apex 0.43 of the true error), three times it bounds the error on every case.
     if _ESTIMATE_FRACTION:
         coarse = reduced(max(4, int(round(_ESTIMATE_FRACTION * k))))
         estimate = _estimate((lam, mass, hinge), coarse[:3], float(np.sum(w_dom)))
@@ -793,18 +795,20 @@ def _ritz_from_quadrature(k_max, radius, hs, r_dom, z_dom, w_dom, z_cg, r_wall, 
 
 def _estimate(fine, coarse, half_volume: float) -> np.ndarray:
     """(3, n) relative differences of lambda, m and hinge (over max(|hinge|, R); units of R)
-    between the K- and the ~0.6 K-harmonic solutions, for the first MAX_MODES modes; modes
+    between the K- and the ~0.6 K-harmonic solutions times _ESTIMATE_SAFETY, for the first
+    MAX_MODES modes; modes
     without mass (< 1e-12 of the liquid: no line of action) count only by lambda."""
     n = min(MAX_MODES, fine[0].size, coarse[0].size)
     out = np.zeros((3, MAX_MODES))
     lam, mass, hinge = (np.asarray(v[:n]) for v in fine)
     lam_c, mass_c, hinge_c = (np.asarray(v[:n]) for v in coarse)
-    out[0, :n] = np.abs(lam - lam_c) / lam
+    out[0, :n] = _ESTIMATE_SAFETY * np.abs(lam - lam_c) / lam
     massive = mass > 1e-12 * half_volume
     with np.errstate(divide="ignore", invalid="ignore"):
         out[1, :n] = np.where(massive, np.abs(mass - mass_c) / np.abs(mass), 0.0)
         out[2, :n] = np.where(massive, np.abs(hinge - hinge_c) / np.maximum(np.abs(hinge), 1.0),
                               0.0)
+    out[1:, :n] *= _ESTIMATE_SAFETY
     out[:, n:] = np.inf  # modes the coarse basis did not find
     return out
 
