@@ -809,7 +809,7 @@ def _estimate(fine, coarse, half_volume: float) -> np.ndarray:
         out[2, :n] = np.where(massive, np.abs(hinge - hinge_c) / np.maximum(np.abs(hinge), 1.0),
                               0.0)
     out[1:, :n] *= _ESTIMATE_SAFETY
-    out[:, n:] = np.inf  # modes the coarse basis did not find
+    out[:, n:] = 1.0  # modes the coarse basis did not find: no estimate (100 %)
     return out
 
 
@@ -943,11 +943,13 @@ def emm_parameters(
             raise RuntimeError(f"Ritz solver found only {modes.lam.size} modes")
         # plus the rounding to SOLVER_DIGITS of the liquid mass / the tank height (rounded())
         ulp = 0.5 * 10.0 ** (1 - SOLVER_DIGITS)
+        massive = rho * modes.mass[:n] > 1e-12 * mass  # others: no m, no line of action
         estimate = tuple(
-            (float(modes.estimate[0, i]) + ulp,
-             float(modes.estimate[1, i]) + ulp * mass / max(rho * modes.mass[i], 1e-300),
-             float(modes.estimate[2, i]) + ulp * geometry.height / max(
-                 abs(modes.hinge[i]), geometry.radius))
+            (float(modes.estimate[0, i] + ulp),
+             float(modes.estimate[1, i] + ulp * mass / (rho * modes.mass[i])) if massive[i]
+             else 0.0,
+             float(modes.estimate[2, i] + ulp * geometry.height / max(
+                 abs(modes.hinge[i]), geometry.radius)) if massive[i] else 0.0)
             for i in range(n))
         lams = rounded(modes.lam[:n])
         lengths = 1.0 / lams

@@ -64,3 +64,15 @@ def test_solver_against_converged_fem(case) -> None:
         assert dev[0].max() <= tp.ACCURACY_MODE1
     if est[1:].max() <= tp.ACCURACY_HIGHER:
         assert dev[1:].max() <= tp.ACCURACY_HIGHER
+
+
+@pytest.mark.parametrize("h", [0.02, 0.05])
+def test_shallow_cylinder_against_the_closed_forms(h) -> None:
+    """A shallow liquid (thin: the solid harmonics nearly dependent) is where the basis
+    regularisation tau shows: with tau = 3e-7, lambda was 1.6e-7 and m 1.1e-6 off; with 1e-12
+    (docs/tanks.md §3.2) both within 3e-9 (measured), tolerance 1e-8."""
+    lam, frac, _length, hinge, _bob = tp._cylinder_modes(1.0, h)
+    m = tp._ritz_modes(tp.Cylinder(1.0, 3.0), h, None)  # the Ritz path, not the closed form
+    np.testing.assert_allclose(m.lam[:3], lam[:3], rtol=1e-8)
+    np.testing.assert_allclose(m.mass[:3] / (math.pi * h), frac[:3], rtol=1e-8)
+    np.testing.assert_allclose(m.hinge[:3], hinge[:3], rtol=1e-8)
