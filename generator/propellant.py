@@ -178,5 +178,5 @@ def accuracy_warnings(tanks) -> list[str]:
             if a is not None and not a["met"]:
                 lines.append(
                     f"warning: tank {tank.name}: {what} {a['quantity']} estimated accurate to "
-                    f"{a['estimate']:.1e} (stated {a['target']:.0e}) at fill {a['fill']:.3f}")
+                    f"{a['estimate']:.1e} (stated {a['target']:.0e}) at fill {a['fill']:.3g}")
     return lines
