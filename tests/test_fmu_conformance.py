@@ -24,8 +24,8 @@ from fmpy.fmi2 import FMU2Model, FMU2Slave
 
 from slosh.generator.emit_fmu import _UNITS, build_fmu
 from slosh.generator.plant import G0
+from slosh.generator.plant_laws import unit_level
 from slosh.generator.vehicle import load_vehicle
-from slosh.runtime.core.propulsion import level
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -220,10 +220,10 @@ def test_throttle_below_half_the_minimum_is_off(alina, command, expected):
     """alina_like's main engine (throttle range [0.3, 1]): a command below 0.15 is off (a
     small "off" no longer ignites it), from 0.15 to 0.3 it is raised to the minimum, above 1
     clamped; the thrust and mass flow after one Co-Simulation step, and the runtime's rule
-    (propulsion.level), the same."""
+    (generator/plant_laws.unit_level), the same."""
     spec = next(p for p in load_vehicle(ROOT / "vehicles" / "alina_like.yaml").propulsion
                 if p.name == "main")
-    assert level(command, *spec.throttle_range) == expected
+    assert unit_level(command, *spec.throttle_range, False) == expected
     fmu = Fmu(alina, "CoSimulation")
     fmu.f.enterInitializationMode()
     fmu.set({"throttle_main": command})
