@@ -143,28 +143,15 @@ def nominal_parameters(tank: TankSpec, n_modes: int) -> Nominal:
 
 
 def accuracy(tank: TankSpec) -> dict | None:
-    """The solver's error estimate behind a tank's parameters (tank_physics: worst of the
-    table's solves, or the one solve at the fixed load; None without a geometry or for the
-    closed-form cylinder): per 'mode1' / 'modes23' the estimate, the fill where it is worst,
-    the quantity, the stated target and whether it is met."""
+    """The solver's error estimate behind a tank's parameter table (tank_physics
+    ParameterTable.accuracy_summary: the worst of its solves; None for a user table or the
+    closed-form cylinder): per 'mode1' / 'modes23' the estimate, the fill where it is worst, the
+    quantity, the stated target and whether it is met."""
     if tank.geometry is None or tank.n_modes == 0:
         return None
-    geo = geometry_object(tank.geometry)
-    if isinstance(geo, tp.Cylinder):
+    if isinstance(geometry_object(tank.geometry), tp.Cylinder):
         return None
-    if tank.drains:
-        return parameter_table(tank).accuracy_summary()
-    e = tp.emm_parameters(geo, tank.fluid_props.density, tank.liquid_mass, tank.n_modes)
-    out = {}
-    for label, modes, target in (("mode1", e.error_estimate[:1], tp.ACCURACY_MODE1),
-                                 ("modes23", e.error_estimate[1:], tp.ACCURACY_HIGHER)):
-        if not modes:
-            continue
-        worst = max(max(m) for m in modes)
-        q = ("lambda", "m", "hinge")[max(range(3), key=lambda i: max(m[i] for m in modes))]
-        out[label] = {"estimate": float(tp.rounded(worst, 2)), "fill": round(e.fill, 4),
-                      "quantity": q, "target": target, "met": bool(worst <= target)}
-    return out
+    return parameter_table(tank).accuracy_summary()
 
 
 def accuracy_warnings(tanks) -> list[str]:

@@ -18,7 +18,8 @@ import pytest
 from numpy.polynomial import Polynomial as P
 
 from slosh.generator import tank_physics as tp
-from tests.fem_cases import CASES, cone_pieces
+from slosh.generator import tank_shapes as ts
+from tests.fem_cases import BOTTLE, CASES, cone_pieces
 from tests.fem_compare import compare
 from tests.fem_hp import Piece, reference_modes, solve
 
@@ -76,3 +77,31 @@ def test_shallow_cylinder_against_the_closed_forms(h) -> None:
     np.testing.assert_allclose(m.lam[:3], lam[:3], rtol=1e-8)
     np.testing.assert_allclose(m.mass[:3] / (math.pi * h), frac[:3], rtol=1e-8)
     np.testing.assert_allclose(m.hinge[:3], hinge[:3], rtol=1e-8)
+
+
+def test_build_warns_where_the_estimate_misses_the_target(tmp_path) -> None:
+    """The one-line warning (tank, quantity, figure, fill) for a tank whose solve misses the
+    stated accuracy (the bottle's neck above its re-entrant corner: measured 1.2e-3 off), none
+    for one that meets it (a domed tank in its bottom dome: 1.5e-10); the manifest's record."""
+    from slosh.generator import propellant as gp
+    from tests.test_tank_shapes import _vehicle
+
+    bottle = ts_bottle()
+    neck = _vehicle(tmp_path, {"shape": "contour", "points": [list(p) for p in BOTTLE]},
+                    809.954 * float(bottle.volume(3.0))).tanks[0]
+    acc = gp.accuracy(neck)
+    assert acc is not None and not acc["mode1"]["met"] and acc["mode1"]["estimate"] > 1e-4
+    lines = gp.accuracy_warnings([neck])  # one mode: one line
+    assert len(lines) == 1 and "\n" not in lines[0]
+    assert lines[0].startswith("warning: tank t: mode 1 ")
+    assert f"at fill {acc['mode1']['fill']:.3g}" in lines[0] and "(stated 1e-06)" in lines[0]
+    # a table over the bottom of a domed tank, where the solver is converged: met, no warning
+    table = tp.ParameterTable(ts.DomedCylinder(1.0, 2.0, 0.7071, 0.7071), 809.954, 2,
+                              n_points=8, fill_range=(0.02, 0.12))
+    summary = table.accuracy_summary()
+    assert summary["mode1"]["met"] and summary["modes23"]["met"]
+    assert summary["mode1"]["estimate"] < 1e-8
+
+
+def ts_bottle():
+    return ts.ContourTank(tuple(z for z, _ in BOTTLE), tuple(r for _, r in BOTTLE))
