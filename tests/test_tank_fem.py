@@ -54,7 +54,7 @@ def test_solver_against_converged_fem(case) -> None:
     r = compare(case)
     dev, est, fem = r["dev"], r["est"], r["fem"]
     # the reference converged: its two resolutions agree (measured <= 1.1e-6 on every case but
-    # the ring around the bulkhead, 1.8e-5, its cusp extrapolation; docs/tanks.md §3.2)
+    # the bulkhead's: over its apex 2.8e-6, the ring 1.8e-5, the cusp extrapolation; §3.2)
     assert fem.max() < (3e-5 if "bulkhead" in case.name else 3e-6), f"FEM: {fem.max():.1e}"
     # the estimate bounds the true error (beyond the reference's own uncertainty)
     slack = 3.0 * fem + 2e-8
