@@ -140,7 +140,7 @@ def build_parser(prog: str = "python -m runtime",
     from slosh.runtime.apps.study import add_study_parser
 
     add_study_parser(sub)
-    from slosh.runtime.apps.optimize import add_optimize_parser
+    from slosh.runtime.apps.optimize_cli import add_optimize_parser
 
     add_optimize_parser(sub)
     add_frequency_parser(sub)

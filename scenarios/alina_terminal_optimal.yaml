@@ -27,8 +27,8 @@ constraints:
   throttle_rate: 0.5            # per s
   rate_deg_s: 10.0
 grid:
-  intervals: 40                 # Gauss-Legendre collocation of degree 4 (order 8); finer
-  degree: 4                     # grids resolve the slosh better (docs/optimal-control.md)
+  intervals: 60                 # Gauss-Legendre collocation of degree 6 (order 12): about
+  degree: 6                     # omega h = 4.5 per interval for mode 1 at T ~ 100 s
   duration: [40.0, 300.0]       # s, bounds of the free final time
 solver:
   tol: 1.0e-6
