@@ -848,13 +848,20 @@ def _ignore_sigint() -> None:
 
 def _pool(plan: Plan, todo: list[int], workers: int):
     import multiprocessing as mp
+    import signal
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     # spawn: a clean interpreter per worker (no forked C library or thread state); each
     # worker loads the model once (_MODELS) and keeps it for all its runs.
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                              initializer=_ignore_sigint) as ex:
-        futures = {ex.submit(execute_run, plan, i): i for i in todo}
+        # Workers start at submit: SIGINT ignored meanwhile, so they inherit the ignored
+        # disposition through exec and a Ctrl-C during their start-up prints no traceback.
+        handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            futures = {ex.submit(execute_run, plan, i): i for i in todo}
+        finally:
+            signal.signal(signal.SIGINT, handler)
         try:
             for fut in as_completed(futures):
                 try:
