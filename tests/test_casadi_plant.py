@@ -22,7 +22,7 @@ from slosh.generator import propellant as gp
 from slosh.generator.vehicle import load_vehicle
 from slosh.runtime.core.casadi_plant import load
 from slosh.runtime.core.model import load_model
-from slosh.runtime.core.plant import Plant
+from slosh.runtime.core.plant import Plant, PlantError
 
 ROOT = Path(__file__).resolve().parent.parent
 VEHICLES = ["one_tank", "three_tank", "alina_like", "callisto_like", "methalox_stage"]
@@ -58,7 +58,7 @@ class Case:
         pl, yn = self.plant, list(self.plant.names["y"])
         u = np.array(u, dtype=float)
         for _ in range(2):
-            pl.init(0.0, z, s)
+            self.init_within_limits(z, s)
             pl.set_inputs(u)
             y0 = pl.outputs().copy()
             pl.update()
@@ -71,6 +71,21 @@ class Case:
                 break
             u[cmds] = 0.0
         return pl.derivatives(0.0, z), y0, y1
+
+    def init_within_limits(self, z, s) -> None:
+        """init at (z, s); a hinge damping beyond what the plant integrates stably at this fill
+        and step is refused with its limit (docs/plant.md): that setting is lowered, in s, to
+        half its limit."""
+        for _ in range(len(s)):
+            try:
+                self.plant.init(0.0, z, s)
+                return
+            except PlantError as e:
+                i = self.plant.bad_index()
+                if e.code != -2 or not self.plant.names["s"][i].startswith("c_theta_"):
+                    raise
+                s[i] = 0.5 * float(self.plant.lib.sl_limit(self.plant.ptr))
+        raise AssertionError("settings still refused")
 
     def params(self, s, held: bool, y0=None, y1=None) -> np.ndarray:
         """The CasADi parameters matching the C settings s (and, held, the C's laws' values)."""
