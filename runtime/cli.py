@@ -110,7 +110,7 @@ def build_parser(prog: str = "python -m runtime",
     sub = parser.add_subparsers(dest="command", required=True, metavar="JOB")
     if umbrella:
         _generator_command(sub, "build", "derive and emit a vehicle's model (-> ./generated/)")
-        _generator_command(sub, "fmu", "export FMI 2.0 FMUs of a vehicle")
+        _generator_command(sub, "fmu", "export FMI 2.0 or 3.0 FMUs of a vehicle (--fmi 3)")
         n = sub.add_parser("new", help="write a starter vehicle file and scenario")
         n.add_argument("kind", choices=("vehicle",))
         n.add_argument("name", help="vehicle name (an identifier: letters, digits, _)")
