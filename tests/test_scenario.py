@@ -65,8 +65,10 @@ def cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_shipped_scenario_set():
-    # campaign files (campaign_*.yaml) live beside the scenarios; tests/test_campaign.py
-    stems = [p.stem for p in SCENARIOS.glob("*.yaml") if not p.stem.startswith("campaign_")]
+    # campaign files (campaign_*.yaml, tests/test_campaign.py) and optimal-control problems
+    # (*_optimal.yaml, tests/test_optimize.py) live beside the scenarios
+    stems = [p.stem for p in SCENARIOS.glob("*.yaml")
+             if not p.stem.startswith("campaign_") and not p.stem.endswith("_optimal")]
     assert sorted(stems) == SHIPPED
 
 

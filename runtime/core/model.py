@@ -209,6 +209,11 @@ class CModel(Model):
                 if isinstance(a, np.ndarray) else a for a in args]
         status = self._lib[f"{self.name}_{fn}"](*ptrs, out.ctypes.data_as(_DP))
         if status == -2:  # <NAME>_ERR_QUATERNION
+            if not all(np.all(np.isfinite(a)) for a in args
+                       if isinstance(a, np.ndarray) and a.dtype != np.intc):
+                # a blow-up, not a bad attitude given by the user: the integrators' one-line
+                # error (runtime/cli.py)
+                raise FloatingPointError(f"state became non-finite ({self.name}_{fn}: q_SN)")
             raise ModelError(f"{self.name}_{fn}: attitude quaternion q_SN is zero or not finite")
         if status != 0:
             raise ModelError(f"{self.name}_{fn}: mass matrix not positive definite "
