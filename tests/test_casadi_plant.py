@@ -315,6 +315,7 @@ def test_jacobian_against_c_differences(name: str, wrt: str):
     case = case_of(name)
     rng = np.random.default_rng(5)
     z, u, s = smooth_point(case, rng)
+    case.init_within_limits(z, s)  # s as the plant takes it, before p is made from it
     p = case.params(s, False)
     worst, where = jacobian_difference(case, wrt, z, u, s, p)
     print(f"{case.cp.name} d/d{wrt}: worst {worst:.2e} at {where}")
